@@ -1,0 +1,1 @@
+"""Experiments: scenes, sweeps, runner, metrics, calibration and the `heatsim` command."""

@@ -1,0 +1,1 @@
+"""Paper figures redrawn from results/ only."""

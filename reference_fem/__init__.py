@@ -1,0 +1,1 @@
+"""FEM references on scikit-fem: linear elasticity and St Venant-Kirchhoff."""
