@@ -1,0 +1,89 @@
+"""Heat source at the contact node from the external force (Eq. 4-8, MODEL_SPEC §4 A, §8.7-10).
+
+The external work is turned into heat at the contact point, q = F S / A_c (Eq. 4), with the
+contact displacement S deduced from Hooke's law (Eq. 6-8) through the rigid-punch compliance
+K_H = 2 r_c E / (1 - nu^2), r_c = sqrt(A_c / pi) (default), taken from the current contact
+displacement (self-consistent), or replaced by the Eq. 5 energy density h F^2 / (2 E A_c^2).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from heatsim.errors import ParameterError
+
+__all__ = [
+    "punch_stiffness",
+    "contact_area",
+    "source_magnitude",
+    "signed_source",
+    "is_compressive",
+    "SOURCE_LAWS",
+    "SIGNS",
+]
+
+SOURCE_LAWS = ("hooke", "self_consistent", "energy")
+SIGNS = ("work", "literal")
+
+
+def punch_stiffness(young: float, poisson: float, A_c: float) -> float:
+    """Rigid flat-punch stiffness K_H = 2 r_c E / (1 - nu^2), r_c = sqrt(A_c/pi) (§4 A), N/m."""
+    if not (A_c > 0):
+        raise ParameterError(f"contact area A_c: allowed range (0, inf); got {A_c!r}")
+    r_c = math.sqrt(A_c / math.pi)
+    return 2.0 * r_c * young / (1.0 - poisson**2)
+
+
+def contact_area(areas: np.ndarray, X: np.ndarray, contact: int,
+                 contact_radius: float | None = None) -> float:
+    """Loaded area A_c (Eq. 4, §8.8), m^2.
+
+    None: the control area of the contact node; otherwise the sum of the control areas of the
+    nodes within `contact_radius` of the contact node (rest positions `X`, shape (n, 3)).
+    """
+    if contact_radius is None:
+        return float(areas[contact])
+    d = np.linalg.norm(X - X[contact], axis=1)
+    return float(areas[d <= contact_radius].sum())
+
+
+def is_compressive(direction: np.ndarray, normal_c: np.ndarray) -> bool:
+    """True when the load direction points into the body (F . n_c <= 0, §3 F4)."""
+    return float(np.dot(direction, normal_c)) <= 0.0
+
+
+def source_magnitude(law: str, F_mag: float, A_c: float, K_H: float, *,
+                     S_contact: float | None = None, young: float | None = None,
+                     thickness: float | None = None) -> float:
+    """|q_c| in W/m^2-equivalent (source per area per pseudo-time, §8.6) for |F| = `F_mag`.
+
+    - ``"hooke"`` (Eq. 4 with Eq. 6-8): S_H = |F|/K_H, |q_c| = |F| S_H / A_c.
+    - ``"self_consistent"`` (§8.7): S = |(P_c - X_c) . F_hat| given as `S_contact`,
+      |q_c| = |F| S / A_c.
+    - ``"energy"`` (Eq. 5, §8.9): |q_c| = h |F|^2 / (2 E A_c^2), thickness h.
+    """
+    if law == "hooke":
+        return F_mag * (F_mag / K_H) / A_c
+    if law == "self_consistent":
+        if S_contact is None:
+            raise ParameterError("source 'self_consistent' needs the contact displacement S")
+        return F_mag * abs(S_contact) / A_c
+    if law == "energy":
+        return thickness * F_mag**2 / (2.0 * young * A_c**2)
+    raise ParameterError(f"source: allowed values {list(SOURCE_LAWS)} (MODEL_SPEC §4); "
+                         f"got {law!r}")
+
+
+def signed_source(magnitude: float, sign: str, compressive: bool) -> float:
+    """Apply the sign convention (§3 F4, §8.10).
+
+    ``"work"``: q >= 0 for compression and tension (the work of the force is positive).
+    ``"literal"``: the seed's convention, a source for compression and a sink for tension.
+    """
+    if sign == "work":
+        return magnitude
+    if sign == "literal":
+        return magnitude if compressive else -magnitude
+    raise ParameterError(f"sign: allowed values {list(SIGNS)} (MODEL_SPEC §8.10); got {sign!r}")
