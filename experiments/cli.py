@@ -1,0 +1,222 @@
+"""The ``heatsim`` command: run, sweep, check, figures, bench, reproduce.
+
+Exit status: 0 success, 1 a failed check (or a failed single run), 2 bad input (one line on
+stderr, nothing written), 130 interrupted (finished runs are kept; rerun to resume).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from heatsim.errors import HeatsimError
+
+from experiments.scene import load_scene, tomllib
+from experiments.sweep import Sweep, file_hash, load_sweep
+
+__all__ = ["main", "build_parser", "REPO_ROOT", "SHIPPED_SWEEPS", "SHIPPED_SCENES"]
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+SHIPPED_SCENES = REPO_ROOT / "experiments" / "scenes"
+SHIPPED_SWEEPS = REPO_ROOT / "experiments" / "sweeps"
+
+
+class _BadInput(Exception):
+    """A usage error found after parsing (exit 2)."""
+
+
+def _parse_set(items: list[str]) -> dict:
+    """``--set model.damping=4`` -> {"model.damping": 4} (the value is a TOML literal)."""
+    out = {}
+    for it in items or []:
+        if "=" not in it:
+            raise _BadInput(f"--set needs KEY=VALUE, got {it!r}")
+        k, v = it.split("=", 1)
+        try:
+            out[k.strip()] = tomllib.loads(f"x = {v.strip()}")["x"]
+        except tomllib.TOMLDecodeError:
+            out[k.strip()] = v.strip()
+    return out
+
+
+def _add_common(p: argparse.ArgumentParser, quick=True, workers=False, out=True):
+    if out:
+        p.add_argument("--out", metavar="DIR", help="output directory (default: "
+                       "results/<name>)")
+    if quick:
+        p.add_argument("--quick", action="store_true", help="coarse meshes and short "
+                       "protocols (smoke test, under a minute)")
+    if workers:
+        p.add_argument("--workers", type=int, default=1, metavar="N",
+                       help="local processes (1 = serial, default)")
+        p.add_argument("--dask", metavar="ADDR", help="Dask scheduler, e.g. tcp://host:8786")
+        p.add_argument("--retry-failed", action="store_true",
+                       help="rerun runs stored as failed")
+        p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="heatsim", description="Heat-conduction-analogy "
+                                 "deformation model (Zhong et al., ICRA 2005) against FEM.")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    p = sub.add_parser("run", help="run one scene", description="Run one scene file; writes "
+                       "runs.csv, curves.csv, metadata.json and fields/ under --out.")
+    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a scene key (TOML value), repeatable")
+    _add_common(p, workers=False)
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p = sub.add_parser("sweep", help="run a sweep", description="Expand a sweep file, run "
+                       "every scene not yet stored, and print a summary table.")
+    p.add_argument("sweep", help="sweep file (TOML)")
+    _add_common(p, workers=True)
+    p = sub.add_parser("check", help="numerical regression checks",
+                       description="Rerun the golden quick scenes and compare with "
+                       "results/golden/ under the tolerances stored there.")
+    p.add_argument("--update", action="store_true", help="rewrite the reference files")
+    p.add_argument("--golden", metavar="DIR", help="golden directory (default: "
+                   "results/golden of the repository)")
+    p.add_argument("--case", action="append", metavar="NAME", help="only these cases")
+    p.add_argument("--out", metavar="DIR", help="also write the rerun tables here")
+    p = sub.add_parser("figures", help="draw the paper figures from results/",
+                       description="Redraw the figures from results/ only (paper_figures).")
+    p.add_argument("--results", metavar="DIR", default="results", help="results directory")
+    p.add_argument("--out", metavar="DIR", default=None, help="figure directory "
+                   "(default: paper_figures/out)")
+    p = sub.add_parser("bench", help="speed benchmarks", description="Time the model's "
+                       "stepping and the FEM solves; writes bench.csv.")
+    _add_common(p)
+    p = sub.add_parser("reproduce", help="compute every result and draw every figure",
+                       description="Run every shipped sweep and scene, draw the figures, "
+                       "write results/REPORT.md.")
+    _add_common(p, workers=True)
+    return ap
+
+
+def _out_dir(args, name: str) -> Path:
+    return Path(args.out) if getattr(args, "out", None) else Path("results") / name
+
+
+def _cmd_run(args) -> int:
+    from experiments.driver import run_sweep, summary_table
+
+    scene = load_scene(args.scene, quick=args.quick, overrides=_parse_set(args.set))
+    sweep = Sweep(scene.name, (scene,), {}, str(args.scene), str(args.scene),
+                  file_hash(args.scene), args.quick)
+    out = _out_dir(args, scene.name)
+    runs = run_sweep(sweep, out, progress=not args.no_progress)
+    print(summary_table(runs))
+    print(f"results in {out}")
+    row = runs[runs["run_id"] == scene.run_id]
+    if len(row) and row["status"].iloc[0] == "failed":
+        print(f"heatsim: run failed: {row['message'].iloc[0]}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _cmd_sweep(args) -> int:
+    from experiments.driver import run_sweep, summary_table
+
+    if args.workers < 1:
+        raise _BadInput(f"--workers must be >= 1, got {args.workers}")
+    sweep = load_sweep(args.sweep, quick=args.quick)
+    out = _out_dir(args, sweep.name)
+    runs = run_sweep(sweep, out, workers=args.workers, dask=args.dask,
+                     progress=not args.no_progress, retry_failed=args.retry_failed)
+    print(summary_table(runs, sweep.axes))
+    print(f"results in {out}")
+    return 0
+
+
+def _cmd_check(args) -> int:
+    from experiments.golden import GOLDEN_DIR, check_golden, update_golden
+
+    gdir = Path(args.golden) if args.golden else GOLDEN_DIR
+    if args.update:
+        written = update_golden(gdir, cases=args.case, out=args.out)
+        print(f"updated {len(written)} golden file(s) in {gdir}")
+        return 0
+    report = check_golden(gdir, cases=args.case, out=args.out)
+    print(report.text())
+    return 0 if report.passed else 1
+
+
+def _cmd_figures(args) -> int:
+    try:
+        from paper_figures import draw_all
+    except ImportError:
+        print("heatsim: figures are missing: paper_figures.draw_all is not available",
+              file=sys.stderr)
+        return 1
+    out = args.out or str(REPO_ROOT / "paper_figures" / "out")
+    draw_all(args.results, out)
+    print(f"figures in {out}")
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    import pandas as pd
+
+    from experiments.store import atomic_write_csv
+
+    frames = []
+    try:
+        from experiments.bench import run_bench
+    except ImportError:
+        run_bench = None
+    try:
+        from reference_fem.bench import run_fem_bench
+    except ImportError:
+        run_fem_bench = None
+    if run_bench is None and run_fem_bench is None:
+        print("heatsim: no benchmarks available (experiments.bench, reference_fem.bench)",
+              file=sys.stderr)
+        return 1
+    out = _out_dir(args, "bench")
+    if run_bench is not None:
+        frames.append(run_bench(args.quick, out).assign(suite="model"))
+    if run_fem_bench is not None:
+        frames.append(run_fem_bench(args.quick).assign(suite="fem"))
+    df = pd.concat(frames, ignore_index=True)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_csv(out / "bench.csv", df)
+    with pd.option_context("display.width", 200, "display.max_columns", 30):
+        print(df.to_string(index=False))
+    print(f"results in {out / 'bench.csv'}")
+    return 0
+
+
+def _cmd_reproduce(args) -> int:
+    from experiments.report import reproduce
+
+    return reproduce(quick=args.quick, workers=args.workers, dask=args.dask,
+                     out=args.out or "results", progress=not args.no_progress)
+
+
+_COMMANDS = {"run": _cmd_run, "sweep": _cmd_sweep, "check": _cmd_check,
+             "figures": _cmd_figures, "bench": _cmd_bench, "reproduce": _cmd_reproduce}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``heatsim`` console script; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
+        return int(exc.code or 0)
+    try:
+        return _COMMANDS[args.command](args)
+    except KeyboardInterrupt:
+        print("heatsim: interrupted; finished runs are stored, rerun to resume",
+              file=sys.stderr)
+        return 130
+    except (HeatsimError, FileNotFoundError, tomllib.TOMLDecodeError, _BadInput) as exc:
+        msg = " ".join(str(exc).split())
+        print(f"heatsim: error: {msg}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

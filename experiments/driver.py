@@ -1,0 +1,166 @@
+"""Drive a sweep: skip stored runs, execute the rest, store each as it finishes, consolidate.
+
+Resume is by content: a run whose id has a record under ``runs/`` is not run again. Each
+finished run is stored at once (atomically), so Ctrl-C or a kill loses at most the runs in
+flight. The tables are consolidated at the end, and also when the sweep is interrupted.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import os
+import platform
+import subprocess
+import sys
+import time
+from importlib import metadata as _md
+from pathlib import Path
+
+import pandas as pd
+
+from experiments.executors import WorkerLost, make_executor
+from experiments.runner import execute_run, run_scene
+from experiments.store import ResultStore
+from experiments.sweep import Sweep
+
+__all__ = ["run_sweep", "collect_metadata", "summary_table", "git_state"]
+
+_PACKAGES = ("numpy", "scipy", "pandas", "scikit-fem", "meshio", "tqdm", "dask",
+             "distributed", "numba", "pyamg", "heatsim")
+
+
+def git_state(repo: str | os.PathLike | None = None) -> dict:
+    """{"commit": sha or None, "dirty": bool or None} of the repository holding this code."""
+    repo = Path(repo or Path(__file__).resolve().parent.parent)
+    try:
+        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True,
+                             text=True, timeout=10, check=True).stdout.strip()
+        st = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                            cwd=repo, capture_output=True, text=True, timeout=10,
+                            check=True).stdout
+        return {"commit": sha, "dirty": bool(st.strip())}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+
+
+def collect_metadata(sweep: Sweep | None = None, command: list[str] | None = None,
+                     extra: dict | None = None) -> dict:
+    """Provenance of a results directory (metadata.json)."""
+    versions = {}
+    for p in _PACKAGES:
+        try:
+            versions[p] = _md.version(p)
+        except _md.PackageNotFoundError:
+            versions[p] = None
+    meta = {
+        "git": git_state(),
+        "versions": versions,
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "command": list(sys.argv if command is None else command),
+        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    }
+    if sweep is not None:
+        meta.update({"sweep": sweep.name, "sweep_file": sweep.source, "base_scene": sweep.base,
+                     "sweep_hash": sweep.hash, "quick": sweep.quick,
+                     "axes": sweep.axes, "run_ids": sweep.run_ids})
+    meta.update(extra or {})
+    return meta
+
+
+def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
+              run_fn=None, progress: bool = True, retry_failed: bool = False,
+              command: list[str] | None = None) -> pd.DataFrame:
+    """Run every scene of ``sweep`` not yet stored under ``out``; return runs.csv as a frame.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        Validated sweep (see :func:`experiments.sweep.load_sweep`).
+    out : path
+        Results directory (created here, after validation).
+    workers : int
+        1: serial in this process; N > 1: local process pool.
+    dask : str or distributed.Client, optional
+        Scheduler address; overrides ``workers``.
+    run_fn : callable, optional
+        ``Scene -> RunResult``; default :func:`experiments.runner.run_scene`. Must be
+        picklable for the pool and Dask.
+    retry_failed : bool
+        Rerun runs stored with status ``failed``.
+    """
+    run_fn = run_fn or run_scene
+    store = ResultStore(out)
+    store.create()
+    meta = collect_metadata(sweep, command, {"executor": "dask" if dask else
+                                             ("pool" if workers > 1 else "serial"),
+                            "workers": workers})
+    store.write_metadata(meta)
+    stored = store.stored_ids()
+    if retry_failed:
+        for rid in list(stored):
+            if store.load_record(rid)["row"].get("status") == "failed":
+                stored.discard(rid)
+    todo = [s for s in sweep.scenes if s.run_id not in stored]
+    n_done = len(sweep.scenes) - len(todo)
+    counts = {"ok": 0, "failed": 0, "unstable": 0, "skipped": n_done, "lost": 0}
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(sweep.scenes), initial=n_done, desc=sweep.name, unit="run",
+                   dynamic_ncols=True, file=sys.stderr)
+        bar.set_postfix(failed=0)
+    ex = make_executor(workers, dask)
+    t0 = time.perf_counter()
+    try:
+        tasks = [(s.run_id, (run_fn, s.to_dict())) for s in todo]
+        for rid, res in ex.map_unordered(execute_run, tasks):
+            if isinstance(res, WorkerLost):
+                counts["lost"] += 1
+                print(f"heatsim: run {rid} not finished: {res} (rerun to resume)",
+                      file=sys.stderr)
+                continue
+            curves = pd.DataFrame(res["curves"])
+            store.write_record(rid, res["row"], curves, res["fields"])
+            status = res["row"].get("status", "ok")
+            counts[status] = counts.get(status, 0) + 1
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(failed=counts["failed"], unstable=counts["unstable"])
+    finally:
+        ex.close()
+        if bar is not None:
+            bar.close()
+        runs, _ = store.consolidate({s.run_id for s in sweep.scenes})
+        meta["finished"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        meta["counts"] = counts
+        meta["elapsed_s"] = time.perf_counter() - t0
+        store.write_metadata(meta)
+    return runs
+
+
+def summary_table(runs: pd.DataFrame, axes: dict | None = None, max_rows: int = 40) -> str:
+    """A compact text table: run id, swept parameters, status and the main metrics."""
+    if runs is None or not len(runs):
+        return "(no runs)"
+    cols = ["run_id"] + [k for k in (axes or {}) if k in runs.columns] + ["status"]
+    preferred = ["metric.hca.contact_displacement", "metric.hca.peak_force",
+                 "metric.fem_linear.disp_rms", "metric.fem_svk.disp_rms",
+                 "metric.fem_linear.stiffness_ratio", "metric.hca.n_steps", "time.total"]
+    cols += [c for c in preferred if c in runs.columns]
+    tab = runs[cols].head(max_rows).copy()
+    tab.columns = [c.replace("metric.", "").replace("time.", "t_") for c in tab.columns]
+    with pd.option_context("display.width", 200, "display.max_columns", 20,
+                           "display.float_format", lambda x: f"{x:.4g}"):
+        text = tab.to_string(index=False)
+    counts = runs["status"].value_counts().to_dict()
+    text += "\n" + ", ".join(f"{k}: {v}" for k, v in sorted(counts.items()))
+    if len(runs) > max_rows:
+        text += f" (first {max_rows} of {len(runs)} rows shown)"
+    return text
+
+
+def _digest(text: str) -> str:  # pragma: no cover - helper kept for report ids
+    return hashlib.sha256(text.encode()).hexdigest()[:12]

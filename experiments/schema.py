@@ -1,0 +1,376 @@
+"""The scene schema: every key, its type, range, default, unit and MODEL_SPEC section.
+
+A scene is a nested TOML table; inside the toolkit it is flattened to dotted keys
+(``model.damping``). :data:`SCHEMA` lists every valid key. :func:`validate_value` checks one
+value against its :class:`Field` and :func:`unknown_key_message` builds the "did you mean"
+message (difflib). docs/SCENES.md is generated from this table by :func:`schema_markdown`.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from heatsim.errors import SceneError
+
+__all__ = ["Field", "SCHEMA", "SECTIONS", "validate_value", "unknown_key_message", "schema_markdown"]
+
+AUTO = "auto"
+
+
+@dataclass(frozen=True)
+class Field:
+    """One scene key.
+
+    kind is one of ``float, int, bool, str, choice, floats, ints, strs, regions``; ``floats``
+    etc. are lists (``size`` fixes the length). ``auto`` allows the string "auto" besides a
+    value. ``lo``/``hi`` bound numbers (``open_lo``/``open_hi`` exclude the bound).
+    ``dim`` is the dimension name of experiments.units (``"load"``: force or length, set by
+    ``load.control``).
+    """
+
+    key: str
+    kind: str
+    default: Any
+    doc: str
+    dim: str = "none"
+    lo: float | None = None
+    hi: float | None = None
+    open_lo: bool = False
+    open_hi: bool = False
+    choices: tuple = ()
+    size: int | None = None
+    auto: bool = False
+    spec: str = ""
+
+    def range_text(self) -> str:
+        """The allowed values, as the error messages and the docs state them."""
+        if self.kind == "choice":
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        if self.kind == "strs" and self.choices:
+            return "a list of " + ", ".join(repr(c) for c in self.choices)
+        if self.kind == "bool":
+            return "true or false"
+        if self.kind == "regions":
+            return "a list of tables {shape = 'box'|'sphere', ..., factor > 0}"
+        parts = []
+        if self.lo is not None or self.hi is not None:
+            lo = "-inf" if self.lo is None else f"{self.lo:g}"
+            hi = "inf" if self.hi is None else f"{self.hi:g}"
+            lb = "(" if (self.open_lo or self.lo is None) else "["
+            rb = ")" if (self.open_hi or self.hi is None) else "]"
+            parts.append(f"{lb}{lo}, {hi}{rb}")
+        base = {"float": "a finite number", "int": "an integer", "str": "a string",
+                "floats": "a list of finite numbers", "ints": "a list of integers",
+                "strs": "a list of strings"}[self.kind]
+        if self.size is not None:
+            base += f" of length {self.size}"
+        txt = base + (" in " + parts[0] if parts else "")
+        if self.auto:
+            txt += ' or "auto"'
+        if self.key == "model.mass":
+            txt += ' or "lumped"'
+        return txt
+
+
+def _f(key, kind, default, doc, **kw) -> Field:
+    return Field(key, kind, default, doc, **kw)
+
+
+_CLOSURES = ("L", "A", "T", "E", "W")
+_FIELDS = [
+    # -- identity -------------------------------------------------------------------------
+    _f("name", "str", "", "Scene name; default: the file stem. Names the output directory."),
+    _f("description", "str", "", "Free text; not part of the run id."),
+    # -- units ----------------------------------------------------------------------------
+    _f("units.length", "choice", "m", "Length unit of every length-valued key.",
+       choices=("m", "cm", "mm"), spec="§8.1"),
+    _f("units.force", "choice", "N", "Force unit of every force-valued key (kgf = 9.80665 N).",
+       choices=("N", "kgf"), spec="§8.1"),
+    _f("units.preset", "choice", "none",
+       "'seed': cm, kgf, m = 1, a = 1, T0 = 0, k = 0.4, damping = 10 as defaults.",
+       choices=("none", "seed"), spec="§8.1-3"),
+    # -- geometry -------------------------------------------------------------------------
+    _f("geometry.shape", "choice", "superquadric", "Body shape.",
+       choices=("superquadric", "plane", "sphere"), spec="§7"),
+    _f("geometry.mesh", "choice", "triangle", "Surface net: rectangular u-v grid (Eq. 9/10) "
+       "or triangle net (Eq. 11/12).", choices=("grid", "triangle"), spec="§2, §7"),
+    _f("geometry.a", "floats", [0.05, 0.05, 0.04], "Superquadric semi-axes a1, a2, a3.",
+       dim="length", size=3, lo=0.0, open_lo=True, spec="§7"),
+    _f("geometry.eps", "floats", [0.7, 0.7], "Superquadric exponents eps1, eps2.",
+       size=2, lo=0.0, hi=4.0, open_lo=True, spec="§7"),
+    _f("geometry.n_u", "int", 20, "Nodes along u (superquadric rings: around; plane: x).",
+       lo=3, hi=2000),
+    _f("geometry.n_v", "int", 20, "Nodes along v (superquadric: rings; plane: y).",
+       lo=3, hi=2000),
+    _f("geometry.level", "int", 0, "Refinement level: n_u and n_v are doubled `level` times "
+       "(about 4**level times the nodes); sphere: icosphere level.", lo=0, hi=6),
+    _f("geometry.size", "floats", [0.1, 0.1], "Plane side lengths (x, y).", dim="length",
+       size=2, lo=0.0, open_lo=True, spec="§7"),
+    _f("geometry.radius", "float", 0.05, "Sphere radius.", dim="length", lo=0.0, open_lo=True),
+    _f("geometry.split", "choice", "checkerboard", "Quad split of triangle nets "
+       "(checkerboard removes the F2 orientation bias).",
+       choices=("checkerboard", "short", "diagonal"), spec="§7, §8.15"),
+    # -- material -------------------------------------------------------------------------
+    _f("material.E", "float", 5000.0, "Young's modulus (Hooke source S_H, punch stiffness "
+       "K_H, FEM).", dim="modulus", lo=0.0, open_lo=True, spec="§4 A"),
+    _f("material.nu", "float", 0.45, "Poisson's ratio.", lo=-1.0, hi=0.5, open_lo=True,
+       open_hi=True, spec="§4 A"),
+    _f("material.density", "float", 1000.0, "Density (lumped mass m_i = density * "
+       "model.thickness * A_i when model.mass = 'lumped').", dim="density", lo=0.0,
+       open_lo=True, spec="§8.2"),
+    # -- supports / contact ---------------------------------------------------------------
+    _f("supports.kind", "choice", "bottom", "Dirichlet and pinned node set B: bottom rings, "
+       "open border (plane), or explicit nodes.", choices=("bottom", "border", "nodes"),
+       spec="§7, §8.18"),
+    _f("supports.fraction", "float", 0.3, "'bottom': nodes with z <= zmin + fraction * height.",
+       lo=0.0, hi=1.0, open_lo=True, open_hi=True, spec="§7"),
+    _f("supports.nodes", "ints", [], "'nodes': the support node ids.", lo=0),
+    _f("contact.kind", "choice", "top", "Contact node c: top pole, centre (plane), an explicit "
+       "node, or the node nearest a point.", choices=("top", "centre", "node", "point"),
+       spec="§7"),
+    _f("contact.node", "int", 0, "'node': the contact node id.", lo=0),
+    _f("contact.point", "floats", [0.0, 0.0, 0.0], "'point': the contact is the node nearest "
+       "this point.", dim="length", size=3),
+    _f("contact.radius", "float", AUTO, "Contact patch radius (A_s of Eq. 4, FEM patch); "
+       "'auto' = the contact node's control area.", dim="length", lo=0.0, open_lo=True,
+       auto=True, spec="§8.8"),
+    # -- load protocol --------------------------------------------------------------------
+    _f("load.control", "choice", "force", "Force control (ramp of F) or prescribed contact "
+       "displacement.", choices=("force", "displacement"), spec="§8.17"),
+    _f("load.direction", "choice", "compressive", "Compressive (-z) or tensile (+z) load.",
+       choices=("compressive", "tensile"), spec="§7"),
+    _f("load.rate", "float", 1.0, "Ramp rate (force or displacement per second).",
+       dim="load_rate", lo=0.0, open_lo=True, spec="§3 F6, §8.21"),
+    _f("load.peak", "float", 1.0, "Peak force or displacement magnitude.", dim="load",
+       lo=0.0, open_lo=True),
+    _f("load.hold", "float", 0.0, "Hold time at the peak (s).", lo=0.0),
+    _f("load.unload", "bool", False, "Ramp back to zero after the hold."),
+    _f("load.protocol", "choice", "ramp", "'ramp' (ForceRamp / DisplacementControl) or 'step' "
+       "(StepHold: the peak at once, held for load.hold).", choices=("ramp", "step")),
+    # -- model ----------------------------------------------------------------------------
+    _f("model.closure", "choice", "A", "How internal forces close the dynamics.",
+       choices=_CLOSURES, spec="§4"),
+    _f("model.saturation", "bool", False, "CNN saturation S (combine with A or T).",
+       spec="§4 S"),
+    _f("model.saturation_T", "float", AUTO, "Saturation temperature T_s ('auto': the model's "
+       "default).", dim="temperature", lo=0.0, open_lo=True, auto=True, spec="§4 S"),
+    _f("model.heat", "choice", "steady", "Heat solve.",
+       choices=("steady", "implicit", "explicit", "relaxation"), spec="§4 table, §8.5"),
+    _f("model.anisotropy", "choice", "conservative", "Anisotropy form: isotropic, "
+       "conservative (harmonic-mean edge k, div(k grad T)) or literal laplacian(k T).",
+       choices=("isotropic", "conservative", "literal"), spec="§4 table, §3 F5, §8.12"),
+    _f("model.weights", "choice", "cotan", "Edge weights of triangle nets: cotan, or clamped "
+       "w+.", choices=("cotan", "clamped"), spec="§6"),
+    _f("model.source", "choice", "hooke", "Source law.",
+       choices=("hooke", "self_consistent", "energy"), spec="§4 table, §8.7, §8.9"),
+    _f("model.sign", "choice", "work", "Source sign: work (q >= 0) or literal (tension is a "
+       "sink).", choices=("work", "literal"), spec="§3 F4, §8.10"),
+    _f("model.edge_weighting", "choice", "unweighted", "Edge-force sum Eq. 19: literal "
+       "unweighted, or w_ij-weighted.", choices=("unweighted", "weighted"), spec="§8.15"),
+    _f("model.integrator", "choice", "forward_euler", "Time integrator (Eq. 22 or symplectic).",
+       choices=("forward_euler", "symplectic_euler"), spec="§5, §8.19"),
+    _f("model.geometry", "choice", "current", "Geometry of heat operator and forces.",
+       choices=("current", "rest"), spec="§8.11"),
+    _f("model.target_direction", "choice", "force", "Closure T: target direction F or -n.",
+       choices=("force", "normal"), spec="§4 T"),
+    _f("model.energy_map", "bool", False, "Closure T: energy map theta**0.5.", spec="§4 T"),
+    _f("model.mass", "float", 0.01, "Mass per node, or 'lumped' (density * thickness * A_i).",
+       dim="mass", lo=0.0, open_lo=True, spec="§8.2"),
+    _f("model.damping", "float", 5.0, "Damping gamma per node (absolute).", dim="damping",
+       lo=0.0, spec="§8.22, §5"),
+    _f("model.conductivity", "float", 0.4, "Conductivity k (base value; see conductivity_map).",
+       dim="conductivity", lo=0.0, open_lo=True, spec="§3 F1, §6"),
+    _f("model.conductivity_map", "regions", [], "Low/high-conductivity regions: list of "
+       "{shape='box', lo=[x,y,z], hi=[x,y,z], factor} or {shape='sphere', centre=[x,y,z], "
+       "radius, factor}; k = factor * k inside (later regions win).", spec="§7 (Fig. 4), §6"),
+    _f("model.capacity", "float", 1.0, "Thermal capacity a.", lo=0.0, open_lo=True,
+       spec="§8.3"),
+    _f("model.T0", "float", 0.0, "Boundary temperature T0 on B.", dim="temperature",
+       spec="§8.3"),
+    _f("model.tether_stiffness", "float", AUTO, "Tether K_c ('auto' = K_H, rigid punch).",
+       dim="stiffness", lo=0.0, open_lo=True, auto=True, spec="§4 A"),
+    _f("model.spring_stiffness", "float", AUTO, "Closure E: edge spring k_s ('auto': the "
+       "model's default).", dim="stiffness", lo=0.0, open_lo=True, auto=True, spec="§4 E"),
+    _f("model.thickness", "float", 0.01, "Thickness h (Eq. 5 source; lumped mass).",
+       dim="length", lo=0.0, open_lo=True, spec="§8.9"),
+    _f("model.dt", "float", AUTO, "Time step (s), or 'auto' (MODEL_SPEC §5 with safety).",
+       lo=0.0, open_lo=True, auto=True, spec="§5, §8.4"),
+    _f("model.safety", "float", 0.9, "Safety factor theta of the automatic time step.",
+       lo=0.0, hi=1.0, open_lo=True, spec="§5"),
+    _f("model.record_every", "int", 1, "Record the contact force/displacement every N steps.",
+       lo=1),
+    _f("model.snapshots", "int", 4, "Number of position snapshots kept in fields/*.npz.",
+       lo=0, hi=100),
+    # -- references -----------------------------------------------------------------------
+    _f("references.models", "strs", [], "FEM references to run ([] = none).",
+       choices=("linear", "svk"), spec="FEM_NOTES"),
+    _f("references.order", "int", 1, "FEM element order (P1 or P2 tetrahedra).", lo=1, hi=2),
+    _f("references.level", "int", 0, "FEM surface refinement level (1-to-4 splits; the HCA "
+       "nodes stay the first nodes).", lo=0, hi=4),
+    _f("references.n_layers", "int", 3, "Radial layers (star-shaped bodies) or plate layers.",
+       lo=1, hi=50),
+    _f("references.plate_thickness", "float", 0.01, "Plate thickness of the plane's FEM solid.",
+       dim="length", lo=0.0, open_lo=True),
+    _f("references.svk_steps", "int", 10, "SVK load steps.", lo=1, hi=1000),
+]
+
+#: dotted key -> Field
+SCHEMA: dict[str, Field] = {f.key: f for f in _FIELDS}
+#: top-level tables of a scene
+SECTIONS = tuple(sorted({k.split(".")[0] for k in SCHEMA if "." in k}))
+#: keys whose "auto" is allowed in addition; mass also takes "lumped"
+MASS_WORDS = ("lumped",)
+
+
+def unknown_key_message(key: str, where: str = "") -> str:
+    """``unknown key 'model.dampng' (did you mean 'model.damping'?)``."""
+    prefixes = {k.rsplit(".", 1)[0] for k in SCHEMA if "." in k}
+    candidates = list(SCHEMA) + sorted(prefixes) + ["quick"]
+    close = difflib.get_close_matches(key, candidates, n=1, cutoff=0.6)
+    if not close:  # try the last part alone within the same section
+        leaf = key.split(".")[-1]
+        leaves = {k.split(".")[-1]: k for k in SCHEMA}
+        m = difflib.get_close_matches(leaf, list(leaves), n=1, cutoff=0.6)
+        close = [leaves[m[0]]] if m else []
+    hint = f" (did you mean '{close[0]}'?)" if close else ""
+    return f"{where}unknown key '{key}'{hint}"
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_number(field: Field, v, where: str, label: str):
+    if not math.isfinite(v):
+        raise SceneError(f"{where}{label} must be {field.range_text()}, got {v!r}")
+    lo, hi = field.lo, field.hi
+    bad = (lo is not None and (v < lo or (field.open_lo and v == lo))) or (
+        hi is not None and (v > hi or (field.open_hi and v == hi)))
+    if bad:
+        raise SceneError(f"{where}{label} must be {field.range_text()}, got {v!r}")
+
+
+def validate_value(field: Field, v: Any, where: str = "") -> Any:
+    """Check ``v`` against ``field``; return it normalised (float for float keys, lists)."""
+    key = field.key
+    bad = f"{where}{key} must be {field.range_text()}, got {v!r}"
+    if field.auto and v == AUTO:
+        return AUTO
+    if key == "model.mass" and v in MASS_WORDS:
+        return v
+    k = field.kind
+    if k == "float":
+        if not _is_number(v):
+            raise SceneError(bad)
+        _check_number(field, float(v), where, key)
+        return float(v)
+    if k == "int":
+        if not isinstance(v, int) or isinstance(v, bool):
+            raise SceneError(bad)
+        _check_number(field, v, where, key)
+        return int(v)
+    if k == "bool":
+        if not isinstance(v, bool):
+            raise SceneError(bad)
+        return v
+    if k == "str":
+        if not isinstance(v, str):
+            raise SceneError(bad)
+        return v
+    if k == "choice":
+        if v not in field.choices:
+            close = difflib.get_close_matches(str(v), [str(c) for c in field.choices], n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise SceneError(bad + hint)
+        return v
+    if k in ("floats", "ints", "strs"):
+        if not isinstance(v, (list, tuple)):
+            raise SceneError(bad)
+        if field.size is not None and len(v) != field.size:
+            raise SceneError(bad)
+        out = []
+        for idx, x in enumerate(v):
+            label = f"{key}[{idx}]"
+            if k == "floats":
+                if not _is_number(x):
+                    raise SceneError(bad)
+                _check_number(field, float(x), where, label)
+                out.append(float(x))
+            elif k == "ints":
+                if not isinstance(x, int) or isinstance(x, bool):
+                    raise SceneError(bad)
+                _check_number(field, x, where, label)
+                out.append(int(x))
+            else:
+                if not isinstance(x, str) or (field.choices and x not in field.choices):
+                    raise SceneError(bad)
+                out.append(x)
+        return out
+    if k == "regions":
+        return _validate_regions(field, v, where)
+    raise AssertionError(k)  # pragma: no cover
+
+
+_REGION_KEYS = {"box": {"shape", "lo", "hi", "factor"},
+                "sphere": {"shape", "centre", "radius", "factor"}}
+
+
+def _validate_regions(field: Field, v, where: str) -> list[dict]:
+    key = field.key
+    if not isinstance(v, (list, tuple)):
+        raise SceneError(f"{where}{key} must be {field.range_text()}, got {v!r}")
+    out = []
+    for idx, reg in enumerate(v):
+        label = f"{where}{key}[{idx}]"
+        if not isinstance(reg, dict) or reg.get("shape") not in _REGION_KEYS:
+            raise SceneError(f"{label} must be a table with shape = 'box' or 'sphere', "
+                             f"got {reg!r}")
+        allowed = _REGION_KEYS[reg["shape"]]
+        for rk in reg:
+            if rk not in allowed:
+                close = difflib.get_close_matches(rk, sorted(allowed), n=1)
+                hint = f" (did you mean '{close[0]}'?)" if close else ""
+                raise SceneError(f"{label}: unknown key '{rk}'{hint}")
+        for rk in sorted(allowed - {"shape"}):
+            if rk not in reg:
+                raise SceneError(f"{label}: missing key '{rk}'")
+        r = {"shape": reg["shape"]}
+        for rk in sorted(allowed - {"shape"}):
+            x = reg[rk]
+            if rk in ("lo", "hi", "centre"):
+                ok = (isinstance(x, (list, tuple)) and len(x) == 3
+                      and all(_is_number(c) and math.isfinite(c) for c in x))
+                if not ok:
+                    raise SceneError(f"{label}.{rk} must be 3 finite numbers, got {x!r}")
+                r[rk] = [float(c) for c in x]
+            else:
+                if not (_is_number(x) and math.isfinite(x) and x > 0):
+                    raise SceneError(f"{label}.{rk} must be a finite number > 0, got {x!r}")
+                r[rk] = float(x)
+        out.append(r)
+    return out
+
+
+def schema_markdown() -> str:
+    """The scene schema as a Markdown table (the body of docs/SCENES.md)."""
+    lines = ["| key | type / allowed | default | unit | MODEL_SPEC | meaning |",
+             "|---|---|---|---|---|---|"]
+    unit_names = {"none": "", "length": "L", "force": "F", "stiffness": "F/L",
+                  "modulus": "F/L^2", "mass": "F s^2/L", "damping": "F s/L",
+                  "density": "F s^2/L^4", "conductivity": "L^2 (k/a: L^2/s)",
+                  "temperature": "F/L", "load": "F or L (load.control)",
+                  "load_rate": "F/s or L/s"}
+    for f in _FIELDS:
+        default = f.default if not isinstance(f.default, str) else f'"{f.default}"'
+        allowed = f.range_text()
+        if f.key == "model.dt":
+            unit = "s"
+        elif f.key == "load.hold":
+            unit = "s"
+        else:
+            unit = unit_names[f.dim]
+        lines.append(f"| `{f.key}` | {allowed} | `{default}` | {unit} | {f.spec} | {f.doc} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,188 @@
+"""Sweep files: a base scene plus a grid of dotted scene keys, expanded to hashed runs.
+
+A sweep file (TOML)::
+
+    name = "fig5"                       # default: the file stem
+    scene = "../scenes/fig5.toml"       # base scene, relative to this file
+    mode = "product"                    # or "zip" (axes of equal length side by side)
+    [set]                               # fixed overrides of the base scene
+    "model.closure" = "A"
+    [grid]                              # one axis per dotted key: a list or a range
+    "model.damping" = [1, 2, 4, 5, 6, 7, 9, 10]
+    "model.conductivity" = {start = 0.1, stop = 1.0, num = 4}   # linspace (log = true: geomspace)
+    "geometry.level" = {start = 0, stop = 2, step = 1}           # inclusive arange
+    [quick]                             # replaces grid / set entries under --quick
+    grid = {"model.damping" = [1, 10]}
+
+Values are in the base scene's units. Every expanded scene is validated before anything runs;
+runs that resolve to the same scene (same run id) are kept once.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from heatsim.errors import SceneError
+
+from experiments.scene import Scene, load_scene, read_toml
+from experiments.schema import SCHEMA, unknown_key_message
+
+__all__ = ["Sweep", "load_sweep", "expand_axis", "expand_grid", "file_hash"]
+
+_SWEEP_KEYS = ("name", "description", "scene", "mode", "set", "grid", "quick")
+_RANGE_KEYS = {"start", "stop", "num", "step", "log"}
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """An expanded sweep: its scenes (unique run ids, in grid order) and provenance."""
+
+    name: str
+    scenes: tuple[Scene, ...]
+    axes: dict = field(default_factory=dict)
+    source: str = ""
+    base: str = ""
+    hash: str = ""
+    quick: bool = False
+
+    @property
+    def run_ids(self) -> list[str]:
+        return [s.run_id for s in self.scenes]
+
+
+def file_hash(*paths) -> str:
+    """sha256 of the concatenated bytes of the files (the sweep file and its base scene)."""
+    h = hashlib.sha256()
+    for p in paths:
+        if p:
+            h.update(Path(p).read_bytes())
+    return h.hexdigest()
+
+
+def _flatten_keys(table: Mapping, where: str, prefix: str = "") -> dict:
+    """Flatten nested grid/set tables to dotted keys; range tables are leaves."""
+    out = {}
+    for k, v in table.items():
+        key = prefix + k
+        if key in SCHEMA:
+            out[key] = v
+        elif isinstance(v, Mapping) and not (set(v) <= _RANGE_KEYS and "start" in v):
+            out.update(_flatten_keys(v, where, key + "."))
+        else:
+            raise SceneError(unknown_key_message(key, where))
+    return out
+
+
+def expand_axis(key: str, spec, where: str = "") -> list:
+    """A list stays a list; a range table {start, stop, num | step [, log]} is expanded."""
+    if isinstance(spec, list):
+        if not spec:
+            raise SceneError(f"{where}grid.{key} must not be empty")
+        return list(spec)
+    if not isinstance(spec, Mapping):
+        raise SceneError(f"{where}grid.{key} must be a list or a range table "
+                         f"{{start, stop, num | step}}, got {spec!r}")
+    extra = set(spec) - _RANGE_KEYS
+    if extra:
+        raise SceneError(f"{where}grid.{key}: unknown range key '{sorted(extra)[0]}' "
+                         f"(allowed: start, stop, num, step, log)")
+    try:
+        start, stop = spec["start"], spec["stop"]
+    except KeyError as exc:
+        raise SceneError(f"{where}grid.{key}: a range needs start and stop") from exc
+    nums = (start, stop) + tuple(spec[k] for k in ("num", "step") if k in spec)
+    if not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+               for x in nums):
+        raise SceneError(f"{where}grid.{key}: start, stop, num, step must be finite numbers, "
+                         f"got {dict(spec)!r}")
+    if ("num" in spec) == ("step" in spec):
+        raise SceneError(f"{where}grid.{key}: give exactly one of num or step")
+    if "num" in spec:
+        num = spec["num"]
+        if not isinstance(num, int) or num < 1:
+            raise SceneError(f"{where}grid.{key}.num must be an integer >= 1, got {num!r}")
+        if spec.get("log", False):
+            if start <= 0 or stop <= 0:
+                raise SceneError(f"{where}grid.{key}: log range needs start, stop > 0")
+            vals = np.geomspace(start, stop, num)
+        else:
+            vals = np.linspace(start, stop, num)
+        return [float(x) for x in vals]
+    step = spec["step"]
+    if step == 0 or (stop - start) * step < 0:
+        raise SceneError(f"{where}grid.{key}.step must be non-zero and point from start to "
+                         f"stop, got {step!r}")
+    n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    vals = [start + i * step for i in range(n)]
+    if all(isinstance(x, int) for x in (start, stop, step)):
+        return [int(x) for x in vals]
+    return [float(x) for x in vals]
+
+
+def expand_grid(axes: Mapping[str, list], mode: str = "product") -> list[dict]:
+    """Grid points (dicts dotted key -> value) in row-major order of the axes."""
+    keys = list(axes)
+    if not keys:
+        return [{}]
+    if mode == "zip":
+        lengths = {len(axes[k]) for k in keys}
+        if len(lengths) != 1:
+            raise SceneError("mode = 'zip' needs grid axes of equal length, got "
+                             + ", ".join(f"{k}: {len(axes[k])}" for k in keys))
+        return [dict(zip(keys, vals)) for vals in zip(*(axes[k] for k in keys))]
+    return [dict(zip(keys, vals)) for vals in itertools.product(*(axes[k] for k in keys))]
+
+
+def load_sweep(path: str | os.PathLike, quick: bool = False) -> Sweep:
+    """Read, expand and validate a sweep; every scene is validated before returning."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"sweep file not found: {path}")
+    data = read_toml(path)
+    where = f"{path}: "
+    for k in data:
+        if k not in _SWEEP_KEYS:
+            import difflib
+            close = difflib.get_close_matches(k, _SWEEP_KEYS, n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise SceneError(f"{where}unknown sweep key '{k}'{hint}")
+    if "scene" not in data or not isinstance(data["scene"], str):
+        raise SceneError(f"{where}scene must name the base scene file (a string)")
+    base = (path.parent / data["scene"]).resolve()
+    if not base.exists():
+        raise SceneError(f"{where}scene: base scene file not found: {base}")
+    mode = data.get("mode", "product")
+    if mode not in ("product", "zip"):
+        raise SceneError(f"{where}mode must be one of 'product', 'zip', got {mode!r}")
+    fixed = _flatten_keys(data.get("set", {}), where + "set: ")
+    grid = _flatten_keys(data.get("grid", {}), where + "grid: ")
+    qt = data.get("quick", {})
+    if not isinstance(qt, Mapping) or set(qt) - {"set", "grid"}:
+        raise SceneError(f"{where}quick may only hold 'set' and 'grid' tables, got {qt!r}")
+    q_fixed = _flatten_keys(qt.get("set", {}), where + "quick.set: ")
+    q_grid = _flatten_keys(qt.get("grid", {}), where + "quick.grid: ")
+    if quick:
+        fixed.update(q_fixed)
+        grid.update(q_grid)
+    axes = {k: expand_axis(k, v, where) for k, v in grid.items()}
+    name = data.get("name", path.stem)
+    scenes: list[Scene] = []
+    seen: set[str] = set()
+    for point in expand_grid(axes, mode):
+        over = {**fixed, **point}
+        label = ", ".join(f"{k}={v!r}" for k, v in point.items())
+        try:
+            sc = load_scene(base, quick=quick, overrides=over)
+        except SceneError as exc:
+            raise SceneError(f"{where}grid point ({label}): {exc}") from exc
+        if sc.run_id not in seen:
+            seen.add(sc.run_id)
+            scenes.append(sc)
+    return Sweep(name, tuple(scenes), axes, str(path), str(base), file_hash(path, base), quick)
