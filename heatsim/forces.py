@@ -18,6 +18,11 @@ import scipy.sparse as sp
 
 from heatsim.errors import ParameterError
 
+try:  # numba is a declared dependency; the numpy path is the reference
+    from numba import njit
+except ImportError:  # pragma: no cover
+    njit = None
+
 __all__ = [
     "edge_conductivity",
     "thermal_coefficients",
@@ -30,7 +35,53 @@ __all__ = [
     "signed_incidence",
     "spring_forces",
     "ThermalForceKernel",
+    "BACKENDS",
 ]
+
+BACKENDS = ("numba", "numpy")
+
+
+def _fused_thermal(P, T, i, j, k, literal, w, use_w, T0, T_sat, f_max, g, K):
+    """One pass over the edges: c_e (Eq. 18), g += c_e d_e at both ends (Eq. 19, F2),
+    K += 2 |c_e| at both ends (§5). Saturation of §4 S when T_sat / f_max > 0."""
+    g[:] = 0.0
+    K[:] = 0.0
+    for e in range(i.shape[0]):
+        a = i[e]
+        b = j[e]
+        d0 = P[b, 0] - P[a, 0]
+        d1 = P[b, 1] - P[a, 1]
+        d2 = P[b, 2] - P[a, 2]
+        L2 = d0 * d0 + d1 * d1 + d2 * d2
+        Ta = T[a]
+        Tb = T[b]
+        if T_sat > 0.0:
+            Ta = T0 + min(max(Ta - T0, -T_sat), T_sat)
+            Tb = T0 + min(max(Tb - T0, -T_sat), T_sat)
+        if literal:
+            c = (k[a] * Ta - k[b] * Tb) / L2
+        else:
+            c = k[e] * (Ta - Tb) / L2
+        if use_w:
+            c *= w[e]
+        if f_max > 0.0:
+            lim = f_max / np.sqrt(L2)
+            c = min(max(c, -lim), lim)
+        f0 = c * d0
+        f1 = c * d1
+        f2 = c * d2
+        g[a, 0] += f0
+        g[a, 1] += f1
+        g[a, 2] += f2
+        g[b, 0] += f0
+        g[b, 1] += f1
+        g[b, 2] += f2
+        ac = 2.0 * abs(c)
+        K[a] += ac
+        K[b] += ac
+
+
+_fused_thermal_numba = None if njit is None else njit(cache=True, nogil=True)(_fused_thermal)
 
 
 def edge_conductivity(k, edges: np.ndarray, anisotropy: str = "conservative") -> np.ndarray:
@@ -142,10 +193,17 @@ class ThermalForceKernel:
     weights : optional (n_e,) fixed w_ij (weighted option on rest geometry); current-geometry
         weights can be passed per call.
     T_sat, f_max, T0 : saturation of closure S (None = off).
+    backend : "numba" (fused one-pass kernel, default) or "numpy" (sparse incidence product,
+        the reference); both give the same g within 1e-12 relative (tested).
     """
 
     def __init__(self, edges, incidence, conductivity, anisotropy="conservative",
-                 weights=None, T0=0.0, T_sat=None, f_max=None):
+                 weights=None, T0=0.0, T_sat=None, f_max=None, backend="numba"):
+        if backend not in BACKENDS:
+            raise ParameterError(f"backend: allowed values {list(BACKENDS)}; got {backend!r}")
+        if backend == "numba" and _fused_thermal_numba is None:  # pragma: no cover
+            backend = "numpy"
+        self.backend = backend
         self.edges = np.ascontiguousarray(edges, dtype=np.int64)
         self.i = np.ascontiguousarray(self.edges[:, 0])
         self.j = np.ascontiguousarray(self.edges[:, 1])
@@ -162,10 +220,24 @@ class ThermalForceKernel:
         self._L2 = np.empty(n_e)
         self._c = np.empty(n_e)
         self._f = np.empty((n_e, 3))
+        n = incidence.shape[0]
+        self._g = np.empty((n, 3))
+        self._K = np.empty(n)
+        self._k_arr = np.ascontiguousarray(np.broadcast_to(self.k, (n_e,) if
+                                           anisotropy == "conservative" else (n,)), dtype=float)
+        self._w_dummy = np.ones(1)
+
+    def _fused(self, T, P, weights):
+        w = self.weights if weights is None else weights
+        _fused_thermal_numba(P, np.ascontiguousarray(T, dtype=float), self.i, self.j,
+                             self._k_arr, self.anisotropy == "literal",
+                             self._w_dummy if w is None else w, w is not None,
+                             float(self.T0), float(self.T_sat or 0.0), float(self.f_max or 0.0),
+                             self._g, self._K)
 
     def geometry(self, P: np.ndarray):
         """Edge vectors d = P_j - P_i and squared lengths (buffers reused)."""
-        np.subtract(P[self.j], P[self.i], out=self._d)
+        np.subtract(np.take(P, self.j, axis=0), np.take(P, self.i, axis=0), out=self._d)
         np.einsum("ij,ij->i", self._d, self._d, out=self._L2)
         return self._d, self._L2
 
@@ -181,11 +253,17 @@ class ThermalForceKernel:
         return c
 
     def __call__(self, T: np.ndarray, P: np.ndarray, weights=None) -> np.ndarray:
-        """g^th (n, 3) (Eq. 19)."""
+        """g^th (n, 3) (Eq. 19); a new array (the caller may modify it)."""
+        if self.backend == "numba":
+            self._fused(T, P, weights)
+            return self._g.copy()
         c = self.coefficients(T, P, weights)
         np.multiply(c[:, None], self._d, out=self._f)
         return self.incidence @ self._f
 
     def stiffness(self, T: np.ndarray, P: np.ndarray, weights=None) -> np.ndarray:
         """Per-node thermal stiffness bound 2 sum_j |c_ij| (§5), shape (n,)."""
+        if self.backend == "numba":
+            self._fused(T, P, weights)
+            return self._K.copy()
         return thermal_stiffness(self.coefficients(T, P, weights), self.incidence)

@@ -11,6 +11,11 @@ import numpy as np
 
 from heatsim.errors import ParameterError, StabilityError, TimeStepError
 
+try:  # numba is a declared dependency; the numpy path is the reference
+    from numba import njit
+except ImportError:  # pragma: no cover
+    njit = None
+
 __all__ = [
     "INTEGRATORS",
     "node_time_step_bounds",
@@ -19,6 +24,7 @@ __all__ = [
     "forward_euler_step",
     "symplectic_euler_step",
     "step_function",
+    "fused_step",
     "equilibrium_reached",
     "StabilityGuard",
     "DriftDetector",
@@ -128,6 +134,66 @@ def step_function(integrator: str):
                          f"got {integrator!r}")
 
 
+def _fused_step_py(P, V, g, F, c, inv_m, gamma, dt, pinned, X, symplectic, R, v2):
+    """Reference loop of `fused_step` (compiled by numba)."""
+    vmax = -1.0
+    imax = 0
+    for n in range(P.shape[0]):
+        if pinned[n]:
+            for d in range(3):
+                P[n, d] = X[n, d]
+                V[n, d] = 0.0
+                R[n, d] = -g[n, d]
+            v2[n] = 0.0
+            continue
+        s = 0.0
+        for d in range(3):
+            r = -g[n, d]
+            if n == c:
+                r += F[d]
+            R[n, d] = r
+            a = (r - gamma[n] * V[n, d]) * inv_m[n]
+            if symplectic:
+                V[n, d] += dt * a
+                P[n, d] += dt * V[n, d]
+            else:
+                P[n, d] += dt * V[n, d]
+                V[n, d] += dt * a
+            s += V[n, d] * V[n, d]
+        v2[n] = s
+        if not s <= vmax:  # also catches NaN
+            vmax = s
+            imax = n
+    return imax
+
+
+_fused_step_numba = None if njit is None else njit(cache=True, nogil=True)(_fused_step_py)
+
+
+def fused_step(P, V, g, F, c, inv_m, gamma, dt, pinned, X, symplectic, R, v2, backend="numba"):
+    """One Eq. 22 (or symplectic) step in place with the supports pinned, R = F - g and
+    v2 = |V|^2 per node written, in one pass (numba) or with numpy (reference).
+
+    P, V, g, X, R : (n, 3); F : (3,) force at node c; inv_m, gamma : (n,); pinned : (n,) bool.
+    Returns the index of the fastest node.
+    """
+    if backend == "numba" and _fused_step_numba is not None:
+        return _fused_step_numba(P, V, g, F, c, inv_m, gamma, dt, pinned, X, symplectic, R, v2)
+    np.negative(g, out=R)
+    R[c] += F
+    acc = (R - gamma[:, None] * V) * inv_m[:, None]
+    if symplectic:
+        V += dt * acc
+        P += dt * V
+    else:
+        P += dt * V
+        V += dt * acc
+    P[pinned] = X[pinned]
+    V[pinned] = 0.0
+    np.einsum("ij,ij->i", V, V, out=v2)
+    return int(np.argmax(np.where(np.isnan(v2), np.inf, v2)))
+
+
 def equilibrium_reached(residual: np.ndarray, V: np.ndarray, dt: float, free: np.ndarray,
                         F_mag: float, L_bar: float, force_tol: float = 1e-6,
                         motion_tol: float = 1e-8) -> bool:
@@ -169,11 +235,14 @@ class StabilityGuard:
         f = self.faces
         return np.cross(P[f[:, 1]] - P[f[:, 0]], P[f[:, 2]] - P[f[:, 0]])
 
-    def check_motion(self, step, V, dt):
-        """NaN/Inf and |V_i| dt > L_min (a node jumping an edge length). Every step."""
-        v2 = np.einsum("ij,ij->i", V, V)
-        vmax2 = v2.max()
-        if not np.isfinite(vmax2):
+    def check_motion(self, step, V, dt, v2=None, imax=None):
+        """NaN/Inf and |V_i| dt > L_min (a node jumping an edge length). Every step.
+        `v2`, `imax`: |V|^2 per node and the fastest node when already known."""
+        if v2 is None:
+            v2 = np.einsum("ij,ij->i", V, V)
+            imax = None
+        vmax2 = v2[imax] if imax is not None else v2.max()
+        if not np.isfinite(vmax2) or (imax is not None and not np.isfinite(v2.sum())):
             node = int(np.flatnonzero(~np.isfinite(v2))[0])
             raise StabilityError(f"non-finite velocity at node {node}, step {step} "
                                  f"(MODEL_SPEC §5)", step=step, node=node)

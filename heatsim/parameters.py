@@ -154,6 +154,8 @@ OPTION_TABLE: Mapping[str, tuple[tuple, str, str]] = MappingProxyType({
     "geometry": (("current", "rest"), "§8.11", "geometry of heat weights and Eq. 18"),
     "target_direction": (("force", "normal"), "§4 T", "direction d_i of the T closure target"),
     "energy_map": ((False, True), "§4 T", "theta^(1/2) target map of closure T"),
+    "enforce_dt": ((True, False), "§5", "reject a requested dt above the stability bound"),
+    "backend": (("numba", "numpy"), "§2 Eq. 18-19", "fused numba force kernel or numpy reference"),
 })
 
 
@@ -176,6 +178,9 @@ class ModelOptions:
     target_direction : "force" | "normal"   (§4 T)
     energy_map : bool   (§4 T)
     dt : float or None   time step in s; None = automatic (§5)
+    enforce_dt : bool   reject a requested dt above the §5 bound (TimeStepError); False lets
+        it run so that the runtime guards can be exercised (§5)
+    backend : "numba" | "numpy"   force kernel (same result within 1e-12 relative, tested)
     safety : float in (0, 1]   theta of §5 (0.9)
     speed_fraction : float   |V| dt <= speed_fraction * L_min (§5, 0.1)
     equilibrium_force_tol : float   max|F_i - g_i| <= tol |F| (§4, 1e-6)
@@ -202,6 +207,8 @@ class ModelOptions:
     target_direction: str = "force"
     energy_map: bool = False
     dt: float | None = None
+    enforce_dt: bool = True
+    backend: str = "numba"
     safety: float = 0.9
     speed_fraction: float = 0.1
     equilibrium_force_tol: float = 1e-6
