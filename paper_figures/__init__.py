@@ -1,1 +1,115 @@
-"""Paper figures redrawn from results/ only."""
+"""Paper figures redrawn from ``results/`` only (STYLE.md points 10, 11).
+
+Each figure module (``fig3``, ``fig4``, ``fig5``, ``profiles``, ``error_maps``, ``heatmap``)
+has ``FIGURES`` (name -> caption) and ``draw(results_dir, out_dir) -> list[Path]``, which
+raises :class:`MissingResults` naming every result file it needs and cannot find. Each is
+also a script: ``python -m paper_figures.fig5 --results results --out paper_figures/out``.
+
+:func:`draw_all` draws every figure it can and collects what is missing for the others;
+:func:`figure_index` lists the drawn figures with captions for results/REPORT.md.
+
+This package reads result files and never imports a solver (heatsim, reference_fem,
+experiments); ``tests/test_figures.py`` checks that.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from pathlib import Path
+
+from paper_figures.io import MissingResults, ResultSet, find_column, select_runs
+
+__all__ = [
+    "MODULES",
+    "MissingResults",
+    "DrawnFigures",
+    "ResultSet",
+    "draw_all",
+    "figure_index",
+    "find_column",
+    "select_runs",
+    "main",
+]
+
+#: figure modules in drawing (and report) order
+MODULES = ("fig3", "fig4", "fig5", "profiles", "error_maps", "heatmap")
+
+DEFAULT_OUT = Path(__file__).resolve().parent / "out"
+
+
+class DrawnFigures(dict):
+    """``{figure name: [written files]}``; ``.missing`` is a MissingResults or None."""
+
+    missing: MissingResults | None = None
+
+
+def _module(name: str):
+    return importlib.import_module(f"paper_figures.{name}")
+
+
+def draw_all(results_dir="results", out_dir=DEFAULT_OUT, strict: bool = True,
+             only=None) -> DrawnFigures:
+    """Draw every figure from ``results_dir`` into ``out_dir``.
+
+    Every figure that has its results is drawn, whatever is missing for the others. The
+    returned dict maps each drawn figure module to the files it wrote. If anything is
+    missing, ``strict=True`` then raises one :class:`MissingResults` listing, per figure,
+    every missing file (its ``.written`` holds the dict of what was drawn); with
+    ``strict=False`` the dict is returned with ``.missing`` set.
+    """
+    drawn = DrawnFigures()
+    missing: dict[str, list[str]] = {}
+    for name in only or MODULES:
+        try:
+            drawn[name] = _module(name).draw(results_dir, out_dir)
+        except MissingResults as exc:
+            for fig, items in exc.missing.items():
+                missing.setdefault(fig, []).extend(items)
+    if missing:
+        drawn.missing = MissingResults(missing)
+        if strict:
+            drawn.missing.written = dict(drawn)
+            raise drawn.missing
+    return drawn
+
+
+def figure_index(out_dir=DEFAULT_OUT) -> list[tuple[str, Path, str]]:
+    """``[(figure name, PNG path, caption)]`` of the figures drawn in ``out_dir``, in order.
+
+    Read from the ``<name>.json`` sidecars; figures not drawn are left out.
+    """
+    out = Path(out_dir)
+    order = []
+    for mod in MODULES:
+        order += list(_module(mod).FIGURES)
+    items = []
+    for name in order:
+        side = out / f"{name}.json"
+        png = out / f"{name}.png"
+        if side.is_file() and png.is_file():
+            rec = json.loads(side.read_text(encoding="utf-8"))
+            items.append((name, png, rec.get("caption", "")))
+    return items
+
+
+def main(argv=None, only=None) -> int:
+    """Command line of ``python -m paper_figures.<figure>`` (and of draw_all)."""
+    ap = argparse.ArgumentParser(description="Draw paper figures from result files only.")
+    ap.add_argument("--results", default="results", help="results directory")
+    ap.add_argument("--out", default=str(DEFAULT_OUT), help="figure directory")
+    args = ap.parse_args(argv)
+    try:
+        drawn = draw_all(args.results, args.out, strict=True, only=only)
+    except MissingResults as exc:
+        for files in getattr(exc, "written", {}).values():
+            for f in files:
+                print(f"wrote {f}")
+        print(str(exc), file=sys.stderr)
+        return 2
+    for files in drawn.values():
+        for f in files:
+            print(f"wrote {f}")
+    return 0

@@ -1,0 +1,93 @@
+"""Fig. 3: the isotropic superquadric (400 mass points, conductivity 0.4, damping 10),
+undeformed, in several views under a compressive force, and under a tensile force.
+
+Reads ``results/fig3/``: one ok run of ``geometry.shape = superquadric`` per
+``load.direction`` (compressive, tensile), and its ``fields/<run_id>.npz`` (rest_points,
+points, faces, temperature, contact). The surface is coloured by the final temperature
+(mean of each face's nodes), on one colour scale shared by all deformed panels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib import colors as mcolors
+
+from paper_figures import style
+from paper_figures.io import Needs
+
+__all__ = ["FIGURES", "draw", "COMPRESSIVE_VIEWS", "TENSILE_VIEWS"]
+
+NAME = "fig3"
+#: (elev, azim) of the views of the compressed body, Fig. 3(b)-(e)
+COMPRESSIVE_VIEWS = ((25, -60), (25, 30), (2, -90), (75, -60))
+#: views of the stretched body, Fig. 3(f), (g)
+TENSILE_VIEWS = ((25, -60), (2, -90))
+FIGURES = {NAME: (
+    "Fig. 3 redrawn: deformation of the isotropic superquadric (HCA model). (a) Undeformed; "
+    "(b)-(e) four views under a compressive force at the top node; (f), (g) two views under "
+    "a tensile force. Surfaces coloured by the temperature (heat-analogy potential); the "
+    "arrow is the applied force.")}
+
+
+def draw(results_dir="results", out_dir="paper_figures/out") -> list:
+    needs = Needs(NAME, results_dir)
+    rs = needs.find_set(["fig3"], "isotropic superquadric", curves=False,
+                        geometry__shape="superquadric")
+    keys = ("rest_points", "points", "faces", "temperature", "contact")
+    data = {}
+    for direction in ("compressive", "tensile"):
+        row = needs.run(rs, f"Fig. 3 {direction}", geometry__shape="superquadric",
+                        load__direction=direction)
+        f = needs.fields(rs, row, keys)
+        if f is not None:
+            data[direction] = (row, f)
+    needs.check()
+
+    rest = data["compressive"][1]["rest_points"]
+    faces = data["compressive"][1]["faces"]
+    factor = min(style.magnification(f["rest_points"], f["points"]) for _, f in data.values())
+    fv = np.concatenate([style.face_values(f["faces"], f["temperature"])
+                         for _, f in data.values()])
+    norm = mcolors.Normalize(float(np.min(fv)), float(np.max(fv)))
+    size_cm = float(np.max(np.ptp(rest, axis=0))) / style.CM
+    arrow = 0.25 * size_cm
+
+    fig = style.figure(style.TWO_COLUMN, 3.9)
+    grid = fig.add_gridspec(2, 5, width_ratios=[1, 1, 1, 1, 0.07], wspace=0.02, hspace=0.12,
+                            left=0.01, right=0.93, top=0.93, bottom=0.02)
+    ax = fig.add_subplot(grid[0, 0], projection="3d")
+    style.draw_surface(ax, rest / style.CM, faces, None, view=COMPRESSIVE_VIEWS[0],
+                       title="(a) undeformed\n")
+    panels = [("compressive", v) for v in COMPRESSIVE_VIEWS] + [("tensile", v)
+                                                                 for v in TENSILE_VIEWS]
+    slots = [(0, 1), (0, 2), (0, 3), (1, 0), (1, 1), (1, 2)]
+    sm = None
+    for letter, (direction, view), (r, c) in zip("bcdefg", panels, slots):
+        _, f = data[direction]
+        P = style.displayed(f["rest_points"], f["points"], factor)
+        ax = fig.add_subplot(grid[r, c], projection="3d")
+        sm = style.draw_surface(ax, P, f["faces"], f["temperature"], norm=norm, view=view,
+                                title=f"({letter}) {'compressed' if direction == 'compressive' else 'stretched'}"
+                                f"\nelev {view[0]}°, azim {view[1]}°")
+        style.mark_contact(ax, P[f["contact"]], -1 if direction == "compressive" else 1,
+                           arrow)
+    ax = fig.add_subplot(grid[1, 3])
+    ax.set_axis_off()
+    note = ["isotropic superquadric", f"{len(rest)} nodes, size {size_cm:.3g} cm"]
+    for direction, (row, _) in data.items():
+        note.append(f"{direction}: run {row['run_id']}")
+    if factor != 1:
+        note.append(f"displacements drawn x {factor:g}")
+    ax.text(0.0, 0.5, "\n".join(note), fontsize=7, va="center", transform=ax.transAxes)
+    cax = fig.add_subplot(grid[:, 4])
+    cb = fig.colorbar(sm, cax=cax)
+    cb.set_label("temperature T (SI units, N/m)")
+    prov = needs.provenance(displacement_factor=factor,
+                            views={"compressive": COMPRESSIVE_VIEWS, "tensile": TENSILE_VIEWS})
+    return style.save(fig, out_dir, NAME, prov, FIGURES[NAME])
+
+
+if __name__ == "__main__":
+    from paper_figures import main
+
+    raise SystemExit(main(only=["fig3"]))

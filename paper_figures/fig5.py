@@ -1,0 +1,170 @@
+"""Fig. 5: load-displacement curves for damping 1..10 under a force ramp (paper axes), and
+the quasi-static and FEM curves of the same scene (MODEL_SPEC §3 F6).
+
+Reads ``results/fig5/`` (runs.csv, curves.csv): the ``hca`` curve of each ramp run, one per
+damping value of the paper (1, 2, 4, 5, 6, 7, 9, 10 in the scene's units); the quasi-static
+``hca`` curve (a run flagged ``quasi_static``, or with a load rate far below the ramp runs',
+or in ``results/fig5_quasistatic/``); and the ``fem_linear`` / ``fem_svk`` curves.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from paper_figures import style
+from paper_figures.io import Needs, find_column, scene_value
+
+__all__ = ["FIGURES", "PAPER_DAMPINGS", "draw", "split_quasi_static"]
+
+NAME = "fig5"
+PAPER_DAMPINGS = (1.0, 2.0, 4.0, 5.0, 6.0, 7.0, 9.0, 10.0)
+#: a run whose load rate is below this fraction of the ramp runs' median counts as quasi-static
+QUASI_STATIC_RATE_FRACTION = 0.1
+FIGURES = {NAME: (
+    "Fig. 5 redrawn. (a) Contact force (kgf) against contact displacement (cm) of the HCA "
+    "model under a constant-rate force ramp for damping 1, 2, 4, 5, 6, 7, 9, 10 (right to "
+    "left, as in the paper). (b) The same scene loaded quasi-statically, beside the linear "
+    "and St Venant-Kirchhoff FEM references; the ramp curves of the smallest and largest "
+    "damping are repeated in grey. MODEL_SPEC F6: the damping spread is a transient lag.")}
+
+
+def _damping_units(row) -> str:
+    length, force = str(row.get("units.length", "m")), str(row.get("units.force", "N"))
+    return f"{force} s/{length}"
+
+
+def split_quasi_static(runs: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(ramp runs, quasi-static runs) of a fig5 runs table.
+
+    Quasi-static: a truthy column ending with ``quasi_static``, or a ``load.rate`` below
+    :data:`QUASI_STATIC_RATE_FRACTION` x the largest rate of the table.
+    """
+    qs = np.zeros(len(runs), dtype=bool)
+    flag = [c for c in runs.columns if str(c).endswith("quasi_static")]
+    for c in flag:
+        qs |= runs[c].astype(str).str.lower().isin(("true", "1", "1.0", "yes")).to_numpy()
+    try:
+        rate = pd.to_numeric(runs[find_column(runs, "rate")], errors="coerce").to_numpy()
+        if np.isfinite(rate).any():
+            qs |= rate < QUASI_STATIC_RATE_FRACTION * np.nanmax(rate)
+    except KeyError:
+        pass
+    return runs[~qs], runs[qs]
+
+
+def _to_paper(c: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(displacement in cm, force in kgf) of a curves.csv slice."""
+    return c["displacement"].to_numpy() / style.CM, c["force"].to_numpy() / style.KGF
+
+
+def draw(results_dir="results", out_dir="paper_figures/out") -> list:
+    needs = Needs(NAME, results_dir)
+    rs = needs.find_set(["fig5"], "damping ramp runs", model__damping=lambda c: c.notna())
+    ramp = qs = pd.DataFrame()
+    if rs is not None:
+        ramp, qs = split_quasi_static(needs.runs(rs, "any ok run"))
+    # -- damping ramp curves, one per paper damping value
+    ramp_curves = {}
+    if rs is not None and len(ramp):
+        g = np.array([scene_value(r, "damping", "damping") for _, r in ramp.iterrows()])
+        for gamma in PAPER_DAMPINGS:
+            hit = np.flatnonzero(np.isclose(g, gamma, rtol=1e-6))
+            if not len(hit):
+                needs.missing.append(f"{rs.runs_path}: no ramp run with damping = {gamma:g} "
+                                     f"({_damping_units(ramp.iloc[0])})")
+                continue
+            row = ramp.iloc[hit[0]]
+            c = needs.curve(rs, row, "hca")
+            if c is not None:
+                ramp_curves[gamma] = c
+    elif rs is not None:
+        needs.missing.append(f"{rs.runs_path}: no ok ramp run")
+    # -- quasi-static HCA curve: in fig5 itself, else a separate set
+    qs_rs, qs_row = rs, None
+    if len(qs):
+        qs_row = qs.sort_values("run_id").iloc[0]
+    else:
+        for name in ("fig5_quasistatic", "fig5_static", "quasistatic"):
+            if (needs.results_dir / name / "runs.csv").is_file():
+                qs_rs = needs.result_set(name)
+                qs_row = needs.run(qs_rs, "quasi-static run")
+                break
+        else:
+            if rs is not None:
+                needs.missing.append(
+                    f"{rs.runs_path}: no quasi-static run (a column '*quasi_static' true, or "
+                    f"load.rate < {QUASI_STATIC_RATE_FRACTION:g} x the ramp rate), nor "
+                    f"{needs.results_dir / 'fig5_quasistatic' / 'runs.csv'}")
+    qs_curve = needs.curve(qs_rs, qs_row, "hca") if qs_row is not None else None
+    # -- FEM curves of the same scene (any run of the sets read)
+    fem = {}
+    for model in ("fem_linear", "fem_svk"):
+        for s in {id(x): x for x in (qs_rs, rs) if x is not None}.values():
+            c = s.curves[s.curves["model"] == model]
+            if len(c):
+                rid = c["run_id"].iloc[0]
+                fem[model] = c[c["run_id"] == rid].sort_values("time", kind="stable")
+                break
+        else:
+            if rs is not None:
+                needs.missing.append(f"{(qs_rs or rs).curves_path}: no rows with model = {model}")
+    needs.check()
+
+    fig = style.figure(style.TWO_COLUMN, 2.7)
+    ax1, ax2 = fig.subplots(1, 2)
+    colours = style.damping_colours(PAPER_DAMPINGS)
+    unit = _damping_units(ramp.iloc[0])
+    for gamma in PAPER_DAMPINGS:
+        u, f = _to_paper(ramp_curves[gamma])
+        ax1.plot(u, f, color=colours[gamma], label=f"{gamma:g}")
+    ax1.legend(title=f"damping ({unit}),\nright to left", ncol=2, loc="lower right",
+               title_fontsize=7, handlelength=1.5, columnspacing=0.8)
+    ax1.set_title("(a) force ramp, HCA", loc="left")
+    # companion panel
+    for gamma, lab in ((PAPER_DAMPINGS[0], "ramp"), (PAPER_DAMPINGS[-1], None)):
+        u, f = _to_paper(ramp_curves[gamma])
+        ax2.plot(u, f, color="0.7", lw=0.9,
+                 label=f"HCA ramp, damping {PAPER_DAMPINGS[0]:g} and {PAPER_DAMPINGS[-1]:g}"
+                 if lab else None)
+    u, f = _to_paper(qs_curve)
+    st = style.MODEL_STYLE["hca"]
+    ax2.plot(u, f, color=st["color"], ls=st["linestyle"], label=st["label"],
+             marker="o" if len(u) < 15 else None)
+    for model, c in fem.items():
+        st = style.MODEL_STYLE[model]
+        u, f = _to_paper(c)
+        ax2.plot(u, f, color=st["color"], ls=st["linestyle"], label=st["label"],
+                 marker="." if len(u) < 15 else None)
+    ax2.legend(loc="lower right")
+    ax2.set_title("(b) quasi-static HCA and FEM, same scene", loc="left")
+    # F6 spread: displacement of each curve at the largest force all of them reach
+    fmax = min(np.nanmax(_to_paper(c)[1]) for c in [*ramp_curves.values(), qs_curve])
+    at = {}
+    for key, c in [*ramp_curves.items(), ("qs", qs_curve)]:
+        u, f = _to_paper(c)
+        order = np.argsort(f, kind="stable")
+        at[key] = float(np.interp(fmax, f[order], u[order]))
+    g_lo, g_hi = PAPER_DAMPINGS[0], PAPER_DAMPINGS[-1]
+    ax2.text(0.03, 0.97, f"at {fmax:.3g} kgf: ramp u = {at[g_hi]:.3g}-{at[g_lo]:.3g} cm\n"
+             f"quasi-static u = {at['qs']:.3g} cm", transform=ax2.transAxes, va="top",
+             fontsize=7)
+    for ax in (ax1, ax2):
+        ax.set_xlabel("contact displacement (cm)")
+        ax.set_ylabel("force (kgf)")
+        ax.set_xlim(left=0)
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.25, lw=0.5)
+    fig.tight_layout()
+    scene = str(ramp.iloc[0].get("name", "fig5"))
+    prov = needs.provenance(scene_description=f"{scene}: HCA force ramp per damping value, "
+                            "quasi-static run, FEM references",
+                            displacement_at_common_force_cm={str(k): v for k, v in at.items()},
+                            common_force_kgf=fmax)
+    return style.save(fig, out_dir, NAME, prov, FIGURES[NAME])
+
+
+if __name__ == "__main__":
+    from paper_figures import main
+
+    raise SystemExit(main(only=["fig5"]))

@@ -1,0 +1,341 @@
+"""Reading result files (docs/CONTRACT.md "Result files") and selecting runs by parameters.
+
+A results directory ``results/<name>/`` holds ``runs.csv`` (one row per run, parameters as
+dotted columns such as ``model.damping``), ``curves.csv`` (long format: run_id, model, time,
+force, displacement, SI), ``metadata.json`` and ``fields/<run_id>.npz``. This module only
+reads them; it never imports a solver.
+
+A figure asks for what it needs through a :class:`Needs` collector, which records every
+missing file or run instead of stopping at the first, and raises one :class:`MissingResults`
+naming them all.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Mapping
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+__all__ = [
+    "MissingResults",
+    "ResultSet",
+    "Needs",
+    "find_column",
+    "select_runs",
+    "scene_value",
+    "describe_criteria",
+]
+
+#: (force exponent, length exponent) of the displayed scene quantities (experiments/units.py)
+_DIMENSIONS = {"damping": (1, -1), "conductivity": (0, 2), "length": (0, 1),
+               "force": (1, 0), "stiffness": (1, -1), "modulus": (1, -2)}
+_LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+_FORCE_UNITS = {"N": 1.0, "kgf": 9.80665}
+
+
+class MissingResults(Exception):
+    """Result files (or runs inside them) that figures need and cannot find.
+
+    Attributes
+    ----------
+    missing : dict
+        ``{figure name: [one line per missing item, each naming the file]}``.
+    """
+
+    def __init__(self, missing: Mapping[str, Iterable[str]]):
+        self.missing = {k: list(dict.fromkeys(v)) for k, v in missing.items() if v}
+        super().__init__(self._text())
+
+    def _text(self) -> str:
+        n = sum(len(v) for v in self.missing.values())
+        lines = [f"missing results ({n} item(s) for {len(self.missing)} figure(s)):"]
+        for fig, items in self.missing.items():
+            for it in items:
+                lines.append(f"  {fig}: {it}")
+        return "\n".join(lines)
+
+
+class ResultSet:
+    """One results directory ``<results_dir>/<name>/``, read lazily."""
+
+    def __init__(self, root: str | Path):
+        self.root = Path(root)
+        self.name = self.root.name
+
+    def __repr__(self) -> str:
+        return f"ResultSet({str(self.root)!r})"
+
+    @property
+    def runs_path(self) -> Path:
+        return self.root / "runs.csv"
+
+    @property
+    def curves_path(self) -> Path:
+        return self.root / "curves.csv"
+
+    @property
+    def metadata_path(self) -> Path:
+        return self.root / "metadata.json"
+
+    def field_path(self, run_id: str) -> Path:
+        return self.root / "fields" / f"{run_id}.npz"
+
+    @property
+    def exists(self) -> bool:
+        return self.runs_path.is_file()
+
+    @cached_property
+    def runs(self) -> pd.DataFrame:
+        df = pd.read_csv(self.runs_path, dtype={"run_id": str})
+        if "status" not in df.columns:
+            df["status"] = "ok"
+        return df
+
+    @cached_property
+    def curves(self) -> pd.DataFrame:
+        return pd.read_csv(self.curves_path, dtype={"run_id": str, "model": str})
+
+    @cached_property
+    def metadata(self) -> dict:
+        if not self.metadata_path.is_file():
+            return {}
+        return json.loads(self.metadata_path.read_text(encoding="utf-8"))
+
+    def curve(self, run_id: str, model: str) -> pd.DataFrame:
+        """The rows of curves.csv of one run and model, sorted by time."""
+        c = self.curves
+        out = c[(c["run_id"] == run_id) & (c["model"] == model)]
+        return out.sort_values("time", kind="stable")
+
+    def fields(self, run_id: str) -> dict:
+        """The arrays of ``fields/<run_id>.npz`` as a dict (contact as an int)."""
+        with np.load(self.field_path(run_id), allow_pickle=False) as z:
+            d = {k: z[k] for k in z.files}
+        if "contact" in d:
+            d["contact"] = int(np.asarray(d["contact"]).reshape(-1)[0])
+        if "supports" in d:
+            d["supports"] = np.atleast_1d(d["supports"]).astype(np.int64)
+        return d
+
+
+def find_column(runs: pd.DataFrame, key: str) -> str:
+    """The column of ``runs`` meant by ``key``: exact, else the one ending with ``.key``.
+
+    >>> df = pd.DataFrame(columns=["run_id", "model.damping", "model.conductivity"])
+    >>> find_column(df, "damping")
+    'model.damping'
+    """
+    if key in runs.columns:
+        return key
+    hits = [c for c in runs.columns if c.endswith("." + key)]
+    if len(hits) == 1:
+        return hits[0]
+    if not hits:
+        raise KeyError(f"no column {key!r} (nor one ending with '.{key}') in runs.csv; "
+                       f"columns: {', '.join(map(str, runs.columns))}")
+    raise KeyError(f"column {key!r} is ambiguous in runs.csv: {', '.join(hits)}")
+
+
+def _matches(col: pd.Series, value) -> np.ndarray:
+    if isinstance(value, bool) or isinstance(col.dtype, pd.BooleanDtype) or col.dtype == bool:
+        return col.astype(str).str.lower().eq(str(value).lower()).to_numpy()
+    if isinstance(value, (int, float, np.number)):
+        num = pd.to_numeric(col, errors="coerce").to_numpy(dtype=float)
+        return np.isclose(num, float(value), rtol=1e-9, atol=0.0)
+    if isinstance(value, (list, tuple, set, frozenset)):
+        return np.logical_or.reduce([_matches(col, v) for v in value]) if value else (
+            np.zeros(len(col), bool))
+    if callable(value):
+        return np.asarray(value(col), dtype=bool)
+    return col.astype(str).eq(str(value)).to_numpy()
+
+
+def select_runs(runs: pd.DataFrame, status="ok", **criteria) -> pd.DataFrame:
+    """Rows of ``runs`` whose parameters match ``criteria``.
+
+    Keys are matched with :func:`find_column` (``damping`` finds ``model.damping``; use
+    ``model__damping`` for a dotted name). Values: numbers (compared with a relative
+    tolerance of 1e-9), strings, booleans, a collection (any of), or a callable taking the
+    column. A key whose column does not exist matches nothing. ``status=None`` keeps all.
+    """
+    mask = np.ones(len(runs), dtype=bool)
+    if status is not None and "status" in runs.columns:
+        mask &= _matches(runs["status"], status)
+    for key, value in criteria.items():
+        key = key.replace("__", ".")
+        try:
+            col = find_column(runs, key)
+        except KeyError:
+            return runs.iloc[0:0]
+        mask &= _matches(runs[col], value)
+    return runs[mask]
+
+
+def describe_criteria(status="ok", **criteria) -> str:
+    """``status = ok, damping = 4`` for messages."""
+    parts = [f"status = {status}"] if status is not None else []
+    for k, v in criteria.items():
+        v = getattr(v, "__name__", v) if callable(v) else v
+        parts.append(f"{k.replace('__', '.')} = {v!r}")
+    return ", ".join(parts)
+
+
+def scene_value(row: Mapping, key: str, dim: str) -> float:
+    """A parameter of a runs.csv row converted back to the scene's own units.
+
+    runs.csv stores SI values; a scene in seed units (cm, kgf) gives e.g. damping in
+    kgf s/cm. ``units.length`` / ``units.force`` columns, when present, name the units.
+    """
+    keys = list(row.keys())
+    col = key if key in keys else next((c for c in keys if str(c).endswith("." + key)), key)
+    v = float(row[col])
+    length = str(row.get("units.length", "m"))
+    force = str(row.get("units.force", "N"))
+    p, q = _DIMENSIONS[dim]
+    f = _FORCE_UNITS.get(force, 1.0) ** p * _LENGTH_UNITS.get(length, 1.0) ** q
+    return v / f
+
+
+class Needs:
+    """Collects what one figure needs; records every missing item; raises at :meth:`check`.
+
+    Each accessor returns None (or an empty frame) when its item is missing, so a figure
+    can ask for everything first and learn all that is missing in one go.
+    """
+
+    def __init__(self, figure: str, results_dir: str | Path):
+        self.figure = figure
+        self.results_dir = Path(results_dir)
+        self.missing: list[str] = []
+        self.used_files: list[str] = []
+        self.run_ids: list[str] = []
+        self.scenes: list[str] = []
+
+    # -- bookkeeping ----------------------------------------------------------------------
+    def _use(self, path: Path) -> None:
+        s = str(path)
+        if s not in self.used_files:
+            self.used_files.append(s)
+
+    def _use_run(self, rs: ResultSet, row) -> None:
+        rid = str(row["run_id"])
+        if rid not in self.run_ids:
+            self.run_ids.append(rid)
+        scene = str(row.get("name", rs.name))
+        if scene not in self.scenes:
+            self.scenes.append(scene)
+
+    def provenance(self, **extra) -> dict:
+        return {"scenes": list(self.scenes), "run_ids": list(self.run_ids),
+                "files": list(self.used_files), "results_dir": str(self.results_dir),
+                **extra}
+
+    def check(self) -> None:
+        """Raise :class:`MissingResults` naming every missing item, if any."""
+        if self.missing:
+            raise MissingResults({self.figure: self.missing})
+
+    # -- accessors ------------------------------------------------------------------------
+    def result_set(self, name: str, curves: bool = True) -> ResultSet | None:
+        """``results/<name>/`` with its runs.csv (and curves.csv), or None when missing."""
+        rs = ResultSet(self.results_dir / name)
+        ok = True
+        for p in [rs.runs_path] + ([rs.curves_path] if curves else []):
+            if not p.is_file():
+                self.missing.append(f"{p} (no such file)")
+                ok = False
+        if not ok:
+            return None
+        self._use(rs.runs_path)
+        if curves:
+            self._use(rs.curves_path)
+        if rs.metadata_path.is_file():
+            self._use(rs.metadata_path)
+        return rs
+
+    def find_set(self, candidates: Iterable[str], what: str = "", curves: bool = True,
+                 status="ok", **criteria) -> ResultSet | None:
+        """The first of ``results/<candidate>/`` holding a run matching ``criteria``.
+
+        When no candidate holds one, every other ``results/*/runs.csv`` (except golden) is
+        scanned, so a figure still finds its runs under another sweep name. When nothing
+        matches, the missing item names the first candidate's files.
+        """
+        candidates = list(candidates)
+        seen = set()
+        order = [self.results_dir / c for c in candidates]
+        if self.results_dir.is_dir():
+            order += sorted(p for p in self.results_dir.iterdir()
+                            if p.is_dir() and p.name != "golden")
+        for d in order:
+            if d.name in seen:
+                continue
+            seen.add(d.name)
+            rs = ResultSet(d)
+            if not rs.exists or (curves and not rs.curves_path.is_file()):
+                continue
+            try:
+                hit = len(select_runs(rs.runs, status=status, **criteria)) > 0
+            except (pd.errors.ParserError, pd.errors.EmptyDataError):
+                continue
+            if hit:
+                return self.result_set(d.name, curves=curves)
+        first = self.result_set(candidates[0], curves=curves)
+        if first is not None:
+            self.runs(first, what, status=status, **criteria)  # records the missing run
+        return None
+
+    def runs(self, rs: ResultSet | None, what: str = "", required: bool = True,
+             status="ok", **criteria) -> pd.DataFrame:
+        """The runs of ``rs`` matching ``criteria``; records a missing item when none."""
+        if rs is None:
+            return pd.DataFrame()
+        sel = select_runs(rs.runs, status=status, **criteria)
+        if not len(sel) and required:
+            label = f" ({what})" if what else ""
+            self.missing.append(f"{rs.runs_path}: no run with {describe_criteria(status, **criteria)}"
+                                f"{label}")
+        for _, row in sel.iterrows():
+            self._use_run(rs, row)
+        return sel
+
+    def run(self, rs: ResultSet | None, what: str = "", **criteria):
+        """One run (the first matching, by run_id order) as a Series, or None."""
+        sel = self.runs(rs, what, **criteria)
+        if not len(sel):
+            return None
+        return sel.sort_values("run_id").iloc[0]
+
+    def fields(self, rs: ResultSet | None, row, keys: Iterable[str] = ("points", "faces"),
+               ) -> dict | None:
+        """``fields/<run_id>.npz`` of ``row`` with at least ``keys``, or None."""
+        if rs is None or row is None:
+            return None
+        path = rs.field_path(str(row["run_id"]))
+        if not path.is_file():
+            self.missing.append(f"{path} (no such file)")
+            return None
+        d = rs.fields(str(row["run_id"]))
+        absent = [k for k in keys if k not in d]
+        if absent:
+            self.missing.append(f"{path}: no array {', '.join(absent)}")
+            return None
+        self._use(path)
+        return d
+
+    def curve(self, rs: ResultSet | None, row, model: str, required: bool = True
+              ) -> pd.DataFrame | None:
+        """The ``model`` curve of ``row`` from curves.csv, or None."""
+        if rs is None or row is None:
+            return None
+        c = rs.curve(str(row["run_id"]), model)
+        if not len(c):
+            if required:
+                self.missing.append(f"{rs.curves_path}: no rows with run_id = {row['run_id']}"
+                                    f" and model = {model}")
+            return None
+        return c
