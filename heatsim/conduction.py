@@ -1,0 +1,407 @@
+"""Heat operators of the heat-conduction analogy (Eq. 1-3, 9-12; MODEL_SPEC §2, §3 F5, §5, §6).
+
+Every discretisation is written in one semi-discrete form on the nodes,
+
+.. math::  C \\, dT/dt = -K T + Q, \\qquad C_i = a_i A_i, \\qquad Q_i = q_i A_i,
+
+with ``K`` an ``(n, n)`` CSR matrix (W/K when k is in W/K), ``A_i`` the control area (m^2),
+``a`` the capacity per area (J/(K m^2)) and ``q`` the source per area (W/m^2). Each row of ``K``
+is a sum over the node's *couplings* (directed neighbour pairs ``r -> c`` with a dimensionless
+geometric weight ``omega_rc``: dual length over edge length):
+
+* triangle net, Eq. 11: ``omega_rc = w_rc = 1/2 (cot a + cot b)`` (``mesh.edge_weights``) and
+  ``A_i`` the mixed Voronoi area (``mesh.control_areas``), MODEL_SPEC §8 item 13;
+* rectangular net, Eq. 9 as printed: ``a/(2 dt) (T^{n+1} - T^n) = k [halved non-uniform 3-point
+  second differences] + q/2``. Multiplied by ``2 A_i`` with ``A_i = 1/4 (dU- + dU+)(dV- + dV+)``
+  this is exactly ``omega = (1/2 (dV- + dV+)) / dU+-`` for the u-neighbours (and u <-> v), i.e. the
+  node-centred finite-volume form of MODEL_SPEC §2 (9). The rows are not symmetric. A missing
+  neighbour (open border) contributes no flux: Neumann, MODEL_SPEC §6.
+
+Conductivity forms (``anisotropy``):
+
+* ``"isotropic"`` (Eq. 2, 9, 11): one uniform k; ``K_rc = -k omega_rc``, ``K_rr = sum k omega``.
+* ``"conservative"`` (MODEL_SPEC §3 F5, §4 switch table): div(k grad T) with the harmonic-mean
+  edge conductivity ``k_rc = 2 k_r k_c / (k_r + k_c)``; symmetric on triangle nets.
+* ``"literal"`` (Eq. 10, 12): each term carries its own node's conductivity,
+  ``sum_c omega_rc (k_c T_c - k_r T_r)``, i.e. the Laplacian of ``kT`` (not div(k grad T)).
+
+On a rectangular net the conductivity may be given per direction, ``(n, 2)`` columns
+``(k_u, k_v)`` (Eq. 1); u-couplings use ``k_u``, v-couplings ``k_v``.
+
+The sparsity pattern is fixed at construction; re-assembly on moved points only recomputes
+the geometric weights and fills ``K.data`` with one ``bincount`` (no loop over nodes or edges).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from heatsim.errors import MeshError, MeshQualityWarning, ParameterError
+
+__all__ = [
+    "ANISOTROPY_FORMS",
+    "WEIGHT_RULES",
+    "MIN_CONDUCTIVITY_RATIO",
+    "HeatOperator",
+    "OperatorAssembler",
+    "DirichletPartition",
+    "heat_operator",
+    "explicit_heat_bound",
+    "dirichlet_partition",
+    "normalise_conductivity",
+]
+
+ANISOTROPY_FORMS = ("isotropic", "conservative", "literal")
+WEIGHT_RULES = ("cotan", "clamped")
+#: Smallest allowed k_min / k_max (MODEL_SPEC §6 "Very small k").
+MIN_CONDUCTIVITY_RATIO = 1e-6
+#: Relative spread below which a per-node k counts as uniform for ``"isotropic"``.
+_UNIFORM_RTOL = 1e-12
+
+
+def is_grid(mesh) -> bool:
+    """True for a rectangular u-v net (``GridMesh``: has ``u_minus``), False for a triangle net."""
+    return hasattr(mesh, "u_minus")
+
+
+def normalise_conductivity(conductivity, n_nodes: int, anisotropy: str, grid: bool) -> np.ndarray:
+    """Validate k and return it as ``(n, n_dir)`` float64 (``n_dir`` = 2 on grids, else 1).
+
+    Accepts a scalar, ``(n,)`` per node, or on a grid ``(n, 2)`` = ``(k_u, k_v)`` per node (Eq. 1).
+    Raises ParameterError for a non-positive or non-finite k, for ``k_min < 1e-6 k_max``
+    (MODEL_SPEC §6), and for a non-uniform k with ``anisotropy="isotropic"``.
+    """
+    if anisotropy not in ANISOTROPY_FORMS:
+        raise ParameterError(
+            f"anisotropy: expected one of {ANISOTROPY_FORMS}, got {anisotropy!r}"
+        )
+    n_dir = 2 if grid else 1
+    k = np.asarray(conductivity, dtype=np.float64)
+    if k.ndim == 0:
+        k = np.full((n_nodes, n_dir), float(k))
+    elif k.ndim == 1 and k.shape[0] == n_nodes:
+        k = np.repeat(k[:, None], n_dir, axis=1)
+    elif k.ndim == 2 and k.shape == (n_nodes, 2) and grid:
+        k = k.copy()
+    else:
+        allowed = f"scalar or ({n_nodes},)" + (f" or ({n_nodes}, 2) = (k_u, k_v)" if grid else "")
+        raise ParameterError(f"conductivity: expected {allowed}, got shape {k.shape}")
+    flat = k.reshape(-1)
+    bad = np.flatnonzero(~np.isfinite(flat) | (flat <= 0.0))
+    if bad.size:
+        node = bad[0] // n_dir
+        raise ParameterError(
+            f"conductivity: must be finite and > 0; node {node} has {flat[bad[0]]!r}"
+        )
+    k_max = flat.max()
+    i_min = int(np.argmin(flat))
+    if flat[i_min] < MIN_CONDUCTIVITY_RATIO * k_max:
+        raise ParameterError(
+            f"conductivity: k_min >= {MIN_CONDUCTIVITY_RATIO:g} k_max required (MODEL_SPEC §6); "
+            f"node {i_min // n_dir} has k = {flat[i_min]:g}, k_max = {k_max:g}"
+        )
+    if anisotropy == "isotropic" and (k_max - flat[i_min]) > _UNIFORM_RTOL * k_max:
+        i_max = int(np.argmax(flat))
+        raise ParameterError(
+            "conductivity: anisotropy='isotropic' needs one uniform k; "
+            f"node {i_min // n_dir} has {flat[i_min]:g}, node {i_max // n_dir} has {k_max:g} "
+            "(use 'conservative' or 'literal')"
+        )
+    return k
+
+
+def _triangle_couplings(mesh):
+    e = np.asarray(mesh.edges, dtype=np.int64)
+    rows = np.concatenate((e[:, 0], e[:, 1]))
+    cols = np.concatenate((e[:, 1], e[:, 0]))
+    return rows, cols, np.zeros(rows.size, dtype=np.int64)
+
+
+def _grid_couplings(mesh):
+    """Couplings of a GridMesh in the order u-, u+, v-, v+ (and the spacing each one uses)."""
+    n = mesh.n_nodes
+    nodes = np.arange(n, dtype=np.int64)
+    rows, cols, spacing_idx, perp_idx, direction = [], [], [], [], []
+    for d, nb in enumerate((mesh.u_minus, mesh.u_plus, mesh.v_minus, mesh.v_plus)):
+        nb = np.asarray(nb, dtype=np.int64)
+        m = nb >= 0
+        r = nodes[m]
+        rows.append(r)
+        cols.append(nb[m])
+        spacing_idx.append(d * n + r)
+        # u-couplings (d < 2) use the v dual length (row 0 of perp), v-couplings row 1
+        perp_idx.append((0 if d < 2 else 1) * n + r)
+        direction.append(np.full(r.size, 0 if d < 2 else 1, dtype=np.int64))
+    cat = np.concatenate
+    return cat(rows), cat(cols), cat(direction), cat(spacing_idx), cat(perp_idx)
+
+
+class OperatorAssembler:
+    """Fixed-pattern assembly of ``K`` (Eq. 9-12) for one mesh, conductivity and form.
+
+    Parameters
+    ----------
+    mesh : SurfaceMesh or GridMesh
+    conductivity : float, ``(n,)`` or on grids ``(n, 2)`` (W/K)
+    anisotropy : "isotropic" | "conservative" | "literal"
+    weights : "cotan" (signed cotangent weights) | "clamped" (``max(w, 0)``, triangle nets)
+
+    ``assemble(P)`` returns ``(data, area, omega)``: the CSR values of ``K`` in the fixed
+    pattern ``(indptr, indices)``, the control areas ``(n,)`` and the coupling weights.
+    """
+
+    def __init__(self, mesh, conductivity=1.0, anisotropy="isotropic", weights="cotan"):
+        if weights not in WEIGHT_RULES:
+            raise ParameterError(f"weights: expected one of {WEIGHT_RULES}, got {weights!r}")
+        self.mesh = mesh
+        self.grid = is_grid(mesh)
+        self.n = n = int(mesh.n_nodes)
+        self.anisotropy = anisotropy
+        self.weights = weights
+        self.k = normalise_conductivity(conductivity, n, anisotropy, self.grid)
+        if self.grid:
+            r, c, d, self._spacing_idx, self._perp_idx = _grid_couplings(mesh)
+        else:
+            r, c, d = _triangle_couplings(mesh)
+        self.rows, self.cols, self.direction = r, c, d
+        kr, kc = self.k[r, d], self.k[c, d]
+        if anisotropy == "literal":
+            f_off, f_diag = kc, kr
+        else:  # harmonic mean; equals k for a uniform k ("isotropic")
+            f_off = f_diag = 2.0 * kr * kc / (kr + kc)
+        self.f_off, self.f_diag = f_off, f_diag
+        # fixed CSR pattern: all couplings plus the whole diagonal
+        diag = np.arange(n, dtype=np.int64)
+        keys = np.unique(np.concatenate((r * n + c, diag * n + diag)))
+        self.indices = (keys % n).astype(np.int32)
+        self.indptr = np.zeros(n + 1, dtype=np.int32)
+        np.cumsum(np.bincount(keys // n, minlength=n), out=self.indptr[1:])
+        self.nnz = keys.size
+        self.diag_slot = np.searchsorted(keys, diag * n + diag)
+        off_slot = np.searchsorted(keys, r * n + c)
+        self._slots = np.concatenate((off_slot, self.diag_slot[r]))
+        self._factors = np.concatenate((-f_off, f_diag))
+
+    # -- geometry --------------------------------------------------------------------------
+    def geometry(self, P=None):
+        """Coupling weights ``omega`` ``(n_c,)`` and control areas ``(n,)`` on points P (m^2)."""
+        mesh = self.mesh
+        if P is None:
+            P = mesh.points
+        if self.grid:
+            S = np.stack(mesh.spacings(P))  # (4, n): dU-, dU+, dV-, dV+ (nan = missing)
+            S0 = np.nan_to_num(S, nan=0.0)
+            perp = 0.5 * np.stack((S0[2] + S0[3], S0[0] + S0[1]))  # dual lengths (u-, v-edges)
+            omega = perp.reshape(-1)[self._perp_idx] / S.reshape(-1)[self._spacing_idx]
+            area = perp[0] * perp[1]  # 1/4 (dU- + dU+)(dV- + dV+)
+        else:
+            w = np.asarray(mesh.edge_weights(P), dtype=np.float64)
+            if self.weights == "clamped":
+                w = np.maximum(w, 0.0)
+            omega = np.concatenate((w, w))
+            area = np.asarray(mesh.control_areas(P), dtype=np.float64)
+        return omega, area
+
+    def assemble(self, P=None):
+        """Return ``(data (nnz,), area (n,), omega (n_c,))`` of K on the points P."""
+        omega, area = self.geometry(P)
+        data = np.bincount(self._slots, weights=self._factors * np.concatenate((omega, omega)),
+                           minlength=self.nnz)
+        return data, area, omega
+
+    def matrix(self, data) -> sp.csr_matrix:
+        """The CSR matrix ``K`` ``(n, n)`` with the fixed pattern and the given values."""
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+
+    def node_bounds(self, data, omega, capacity_area):
+        """Per-node explicit step bound ``(n,)`` (s), MODEL_SPEC §5 without the safety factor.
+
+        ``dt_i = C_i / K_ii`` (``a A_i / sum_j k_ij w_ij``; literal: ``k_i`` for ``k_ij``). With
+        negative weights this is replaced by the Gershgorin bound ``2 C_i / (K_ii + sum_j |K_ij|)``,
+        which still guarantees stability (not positivity) for symmetric K.
+        """
+        s = data[self.diag_slot]
+        if omega.size and omega.min() < 0.0:
+            g = np.bincount(self.rows, weights=np.abs(self.f_diag * omega), minlength=self.n)
+        else:
+            g = s
+        with np.errstate(divide="ignore"):
+            return np.where(s + g > 0.0, 2.0 * capacity_area / (s + g), np.inf)
+
+    def edge_conductivity(self):
+        """Edge conductivity ``(n_e,)`` on ``mesh.edges`` (harmonic mean), None for "literal"."""
+        if self.anisotropy == "literal":
+            return None
+        e = np.asarray(self.mesh.edges, dtype=np.int64)
+        if self.grid:
+            m = self.mesh
+            is_u = (np.asarray(m.u_plus)[e[:, 0]] == e[:, 1]) | (
+                np.asarray(m.u_minus)[e[:, 0]] == e[:, 1])
+            d = np.where(is_u, 0, 1)
+        else:
+            d = np.zeros(e.shape[0], dtype=np.int64)
+        ki, kj = self.k[e[:, 0], d], self.k[e[:, 1], d]
+        return 2.0 * ki * kj / (ki + kj)
+
+    def check_weights(self, omega, where="heat operator"):
+        """Warn (MeshQualityWarning) on negative cotangent weights, naming count and worst edge."""
+        if self.grid or self.weights == "clamped" or omega.size == 0:
+            return 0
+        w = omega[: omega.size // 2]
+        neg = np.flatnonzero(w < 0.0)
+        if neg.size:
+            worst = neg[np.argmin(w[neg])]
+            i, j = np.asarray(self.mesh.edges)[worst]
+            warnings.warn(
+                f"{where}: {neg.size} edge(s) with negative cotangent weight (obtuse triangles); "
+                f"worst edge {worst} ({i}, {j}) w = {w[worst]:.4g}. The maximum principle is "
+                "lost (MODEL_SPEC §5, §6); use weights='clamped' or mesh.delaunay_flipped()",
+                MeshQualityWarning,
+                stacklevel=3,
+            )
+        return int(neg.size)
+
+
+def check_areas(area):
+    """MeshError when a control area is not positive (MODEL_SPEC §6 "A_i <= 0")."""
+    bad = np.flatnonzero(~(area > 0.0))
+    if bad.size:
+        raise MeshError(f"control area of node {bad[0]} is {area[bad[0]]!r}; must be > 0")
+
+
+@dataclass(frozen=True)
+class HeatOperator:
+    """Heat operator on one geometry: ``C dT/dt = -K T + Q`` (Eq. 9-12).
+
+    Attributes
+    ----------
+    K : scipy CSR ``(n, n)``, W/K (rows of a grid net are not symmetric)
+    area : ``(n,)`` control areas A_i (m^2); ``C = a * area``, ``Q = q * area``
+    conductivity : ``(n, n_dir)`` validated k (``n_dir`` = 2 = (k_u, k_v) on grid nets)
+    anisotropy, weights : the options used
+    edge_conductivity : ``(n_e,)`` on ``mesh.edges`` (harmonic mean), None for "literal"
+    n_negative_weights : number of edges with w_ij < 0 (triangle nets, weights="cotan")
+    """
+
+    K: sp.csr_matrix
+    area: np.ndarray
+    conductivity: np.ndarray
+    anisotropy: str
+    weights: str
+    edge_conductivity: np.ndarray | None
+    n_negative_weights: int
+
+    def flux_divergence(self, T) -> np.ndarray:
+        """``-(K T)_i / A_i`` ``(n,)``: the discrete ``div(k grad T)`` (or ``Lap(kT)``), W/m^2."""
+        return -(self.K @ np.asarray(T, dtype=np.float64)) / self.area
+
+
+def heat_operator(mesh, P=None, conductivity=1.0, anisotropy="isotropic", weights="cotan"):
+    """Assemble the heat operator (Eq. 9/10 on grid nets, Eq. 11/12 on triangle nets).
+
+    Parameters
+    ----------
+    mesh : SurfaceMesh or GridMesh
+    P : ``(n, 3)`` current points (m); None = the rest points
+    conductivity : float, ``(n,)``, or ``(n, 2)`` = (k_u, k_v) on grid nets (W/K)
+    anisotropy : "isotropic" (uniform k) | "conservative" (harmonic edge k, F5) | "literal"
+    weights : "cotan" | "clamped"; negative cotangent weights give a MeshQualityWarning
+
+    Returns
+    -------
+    HeatOperator
+    """
+    asm = OperatorAssembler(mesh, conductivity, anisotropy, weights)
+    data, area, omega = asm.assemble(P)
+    check_areas(area)
+    n_neg = asm.check_weights(omega)
+    return HeatOperator(
+        K=asm.matrix(data), area=area, conductivity=asm.k, anisotropy=anisotropy,
+        weights=weights, edge_conductivity=asm.edge_conductivity(), n_negative_weights=n_neg,
+    )
+
+
+def explicit_heat_bound(mesh, P=None, conductivity=1.0, capacity=1.0, anisotropy="isotropic",
+                        weights="cotan", nodes=None) -> float:
+    """Largest stable forward-Euler heat step (s), MODEL_SPEC §5, *without* the safety factor.
+
+    Triangle net: ``min_i a A_i / sum_j k_ij w_ij``; grid net (Eq. 9 as printed):
+    ``min a / [2k (1/(dU- dU+) + 1/(dV- dV+))]`` (``a h^2 / (4k)`` on a uniform net); literal
+    form: ``k_i`` in place of ``k_ij``. ``nodes`` restricts the minimum (e.g. to free nodes).
+    The caller applies theta = 0.9.
+    """
+    asm = OperatorAssembler(mesh, conductivity, anisotropy, weights)
+    data, area, omega = asm.assemble(P)
+    cap = _capacity(capacity, asm.n)
+    b = asm.node_bounds(data, omega, cap * area)
+    return float(b.min() if nodes is None else b[np.asarray(nodes, dtype=np.int64)].min())
+
+
+def _capacity(capacity, n):
+    a = np.asarray(capacity, dtype=np.float64)
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    if a.shape != (n,):
+        raise ParameterError(f"capacity: expected scalar or ({n},), got shape {a.shape}")
+    bad = np.flatnonzero(~np.isfinite(a) | (a <= 0.0))
+    if bad.size:
+        raise ParameterError(f"capacity: must be finite and > 0; node {bad[0]} has {a[bad[0]]!r}")
+    return a
+
+
+@dataclass(frozen=True)
+class DirichletPartition:
+    """Split of the nodes into supports B (T = T0, Eq. 3) and free nodes I (sorted int64)."""
+
+    n_nodes: int
+    supports: np.ndarray
+    free: np.ndarray
+    free_mask: np.ndarray
+
+
+def dirichlet_partition(K, supports) -> DirichletPartition:
+    """Validate the support set against the coupling graph of K (MODEL_SPEC §3 Eq. 3, §6).
+
+    Errors: empty supports or an index out of range (ParameterError, key ``supports``); an
+    isolated free node (MeshError naming it); a connected component (over couplings with
+    ``K_ij != 0``) without any support (ParameterError naming its smallest node and size).
+    """
+    n = K.shape[0]
+    s = np.asarray(supports)
+    if s.size == 0:
+        raise ParameterError(
+            "supports: empty; a Dirichlet set T = T0 is required (MODEL_SPEC §6: no steady "
+            "solution and the body drifts)"
+        )
+    if not np.issubdtype(s.dtype, np.integer):
+        raise ParameterError(f"supports: expected integer node ids, got dtype {s.dtype}")
+    s = np.unique(s.astype(np.int64).reshape(-1))
+    if s[0] < 0 or s[-1] >= n:
+        bad = s[0] if s[0] < 0 else s[-1]
+        raise ParameterError(f"supports: node {bad} out of range [0, {n})")
+    A = sp.csr_matrix(K, copy=True)
+    A.setdiag(0.0)
+    A.eliminate_zeros()
+    n_comp, labels = connected_components(A, directed=False)
+    has_support = np.bincount(labels[s], minlength=n_comp) > 0
+    if not has_support.all():
+        bad_nodes = np.flatnonzero(~has_support[labels])
+        node = int(bad_nodes[0])
+        size = int(np.count_nonzero(labels == labels[node]))
+        if size == 1:
+            raise MeshError(
+                f"node {node} is isolated (no coupling with k w != 0) and not a support; "
+                "its temperature is undetermined (MODEL_SPEC §6)"
+            )
+        raise ParameterError(
+            f"supports: the connected component of node {node} ({size} nodes) holds no "
+            "Dirichlet node; the steady heat problem is singular (MODEL_SPEC §6)"
+        )
+    mask = np.ones(n, dtype=bool)
+    mask[s] = False
+    return DirichletPartition(n_nodes=n, supports=s, free=np.flatnonzero(mask), free_mask=mask)

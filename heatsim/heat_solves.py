@@ -1,0 +1,472 @@
+"""Time advance of the heat field: explicit, implicit, steady and relaxation solves
+(Eq. 3, 9-12; MODEL_SPEC §4 switch "heat", §5, §8 item 5).
+
+All four work on ``theta = T - T0`` on the free nodes I of the semi-discrete system
+``C dT/dt = -K T + Q`` (``heatsim.conduction``). Because ``K 1 = 0`` for the isotropic and
+conservative forms, and the literal form (Eq. 10/12) requires ``T0 = 0``, the Dirichlet nodes
+B (Eq. 3) simply hold ``theta = 0`` and drop out: ``C_I dtheta_I/dt = -K_II theta_I + Q_I``.
+
+Geometry: with ``geometry="current"`` the operator is re-assembled on the points P passed to
+``advance`` once any node has moved more than ``refresh_tol * Lbar`` (``Lbar`` = mean rest edge
+length) since the last assembly; otherwise the previous operator (and its factorisation) is
+reused, **an approximation** (MODEL_SPEC §5 "re-solve T once any node has moved more than
+0.05 L_min"; here the brief's mean edge length). ``refresh_tol=0`` re-assembles whenever P
+changes at all. ``geometry="rest"`` assembles once on the rest points and ignores P.
+
+The protocol (docs/CONTRACT.md): ``.reset(T=None)``, ``.advance(P, q, dt) -> T (n,)``, ``.T``,
+``.stats`` (steps, assemblies, factorisations, reuses, sweeps, substeps), ``.explicit_bound(P)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+
+from heatsim.conduction import (
+    OperatorAssembler,
+    _capacity,
+    check_areas,
+    dirichlet_partition,
+)
+from heatsim.errors import ParameterError, TimeStepError
+from heatsim.relaxation import (
+    RELAXATION_METHODS,
+    jacobi_sweeps,
+    sor_sweeps_numba,
+    sor_sweeps_numpy,
+)
+
+__all__ = [
+    "HEAT_SOLVE_KINDS",
+    "HeatSolve",
+    "SteadyHeatSolve",
+    "ImplicitHeatSolve",
+    "ExplicitHeatSolve",
+    "RelaxationHeatSolve",
+    "make_heat_solve",
+]
+
+#: Safety factor theta on the explicit heat bound (MODEL_SPEC §5).
+DEFAULT_SAFETY = 0.9
+#: Default refresh tolerance (fraction of the mean edge length) of the factorised solves.
+DEFAULT_REFRESH_TOL = 0.05
+
+
+class HeatSolve:
+    """Common state and geometry handling of the four heat solves (not used directly).
+
+    Parameters
+    ----------
+    mesh : SurfaceMesh or GridMesh
+    conductivity : float, ``(n,)`` or ``(n, 2)`` on grid nets (W/K)
+    capacity : a, float or ``(n,)`` (J/(K m^2)); ``C_i = a_i A_i``
+    supports : node ids of B (Dirichlet, T = T0, Eq. 3)
+    T0 : boundary temperature (K); must be 0 with ``anisotropy="literal"`` (MODEL_SPEC §4)
+    anisotropy : "isotropic" | "conservative" (default, MODEL_SPEC §4) | "literal"
+    geometry : "current" (re-assemble on P) | "rest"
+    weights : "cotan" | "clamped"
+    refresh_tol : re-assembly threshold as a fraction of the mean edge length
+    """
+
+    kind = "base"
+    default_refresh_tol = 0.0
+    _extra_options: tuple = ()
+
+    def __init__(self, mesh, conductivity, capacity, supports, T0=0.0, anisotropy="conservative",
+                 geometry="current", weights="cotan", refresh_tol=None):
+        if geometry not in ("current", "rest"):
+            raise ParameterError(f"geometry: expected 'current' or 'rest', got {geometry!r}")
+        T0 = float(T0)
+        if not math.isfinite(T0):
+            raise ParameterError(f"T0: must be finite, got {T0!r}")
+        if anisotropy == "literal" and T0 != 0.0:
+            raise ParameterError(
+                f"T0: the literal anisotropic form (Eq. 10/12) requires T0 = 0, got {T0!r} "
+                "(MODEL_SPEC §4 switch table, §6 'zero load must give zero motion')"
+            )
+        tol = self.default_refresh_tol if refresh_tol is None else float(refresh_tol)
+        if not (tol >= 0.0 and math.isfinite(tol)):
+            raise ParameterError(f"refresh_tol: must be finite and >= 0, got {refresh_tol!r}")
+        self.mesh = mesh
+        self.T0 = T0
+        self.geometry = geometry
+        self.refresh_tol = tol
+        self.anisotropy = anisotropy
+        self._asm = asm = OperatorAssembler(mesh, conductivity, anisotropy, weights)
+        self.n = asm.n
+        self._cap = _capacity(capacity, asm.n)
+        rest = np.ascontiguousarray(mesh.points, dtype=np.float64)
+        data, area, omega = asm.assemble(rest)
+        check_areas(area)
+        self._warned = asm.check_weights(omega, where=f"{self.kind} heat solve") > 0
+        self._K = asm.matrix(data)
+        self.partition = dirichlet_partition(self._K, supports)
+        self._free = self.partition.free
+        self._free_f = self.partition.free_mask.astype(np.float64)
+        self._lbar = float(np.mean(mesh.edge_lengths(rest)))
+        self._P_ref = rest.copy()
+        self._version = 0
+        self._theta = np.zeros(self.n)
+        self.stats = dict(steps=0, assemblies=1, factorisations=0, reuses=0, sweeps=0,
+                          substeps=0)
+        self._set_values(data, area, omega)
+
+    # -- operator state --------------------------------------------------------------------
+    def _set_values(self, data, area, omega):
+        self._K.data = data
+        self._area = area
+        self._omega = omega
+        self._C = self._cap * area
+
+    def _update_geometry(self, P):
+        """Re-assemble on P when a node moved more than refresh_tol * Lbar; True if it did."""
+        if self.geometry == "rest" or P is None:
+            return False
+        P = np.asarray(P, dtype=np.float64)
+        if P.shape != self._P_ref.shape:
+            raise ParameterError(f"P: expected shape {self._P_ref.shape}, got {P.shape}")
+        d = P - self._P_ref
+        disp2 = float(np.einsum("ij,ij->i", d, d).max())
+        if not disp2 > (self.refresh_tol * self._lbar) ** 2:
+            return False
+        data, area, omega = self._asm.assemble(P)
+        if not area.min() > 0.0:
+            check_areas(area)
+        if not self._warned and omega.size and omega.min() < 0.0:
+            self._warned = self._asm.check_weights(omega, where=f"{self.kind} heat solve") > 0
+        self._set_values(data, area, omega)
+        self._P_ref = P.copy()
+        self._version += 1
+        self.stats["assemblies"] += 1
+        return True
+
+    def _source(self, q):
+        """``Q = q A`` ``(n,)`` (W); q per area, scalar or ``(n,)`` (only q_c != 0 in the model)."""
+        q = np.asarray(q, dtype=np.float64)
+        if q.ndim and q.shape != (self.n,):
+            raise ParameterError(f"q: expected scalar or ({self.n},), got shape {q.shape}")
+        return q * self._area
+
+    def _sub_csc(self):
+        """Fixed CSC pattern of ``K_II`` and the map from K.data slots into it (built lazily)."""
+        if not hasattr(self, "_ii"):
+            asm, f = self._asm, self._free
+            tags = sp.csr_matrix((np.arange(1, asm.nnz + 1, dtype=np.float64), asm.indices,
+                                  asm.indptr), shape=(asm.n, asm.n))
+            sub = tags[f][:, f].tocsc()
+            sub.sort_indices()
+            col = np.repeat(np.arange(f.size), np.diff(sub.indptr))
+            self._ii = (sub.data.astype(np.int64) - 1, sub.indices, sub.indptr,
+                        np.flatnonzero(sub.indices == col))
+        return self._ii
+
+    def _factor(self, diag_shift=None):
+        """splu of ``K_II (+ diag_shift)``; symmetric ordering when K is symmetric."""
+        slot, indices, indptr, dpos = self._sub_csc()
+        data = self._K.data[slot]
+        if diag_shift is not None:
+            data[dpos] += diag_shift
+        nI = self._free.size
+        A = sp.csc_matrix((data, indices, indptr), shape=(nI, nI))
+        symmetric = not self._asm.grid and self.anisotropy != "literal"
+        if symmetric:
+            lu = splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                      options=dict(SymmetricMode=True))
+        else:
+            lu = splu(A)
+        self.stats["factorisations"] += 1
+        return lu
+
+    # -- protocol --------------------------------------------------------------------------
+    @property
+    def T(self) -> np.ndarray:
+        """Current temperature ``(n,)`` (K); the supports hold T0."""
+        return self.T0 + self._theta
+
+    def reset(self, T=None):
+        """Set the field to T (``(n,)``, supports forced to T0) or to T0 everywhere.
+
+        Caches (assembled operator, factorisations) and stats are kept.
+        """
+        if T is None:
+            self._theta = np.zeros(self.n)
+        else:
+            T = np.asarray(T, dtype=np.float64)
+            if T.shape != (self.n,):
+                raise ParameterError(f"T: expected shape ({self.n},), got {T.shape}")
+            self._theta = (T - self.T0) * self._free_f
+
+    def explicit_bound(self, P=None) -> float:
+        """Stable forward-Euler step (s) on the free nodes, MODEL_SPEC §5, no safety factor.
+
+        inf for the implicit, steady and relaxation solves.
+        """
+        return math.inf
+
+    def _bound_on(self, P=None):
+        if P is None or self.geometry == "rest":
+            data, omega, C = self._K.data, self._omega, self._C
+        else:
+            data, area, omega = self._asm.assemble(np.asarray(P, dtype=np.float64))
+            C = self._cap * area
+        b = self._asm.node_bounds(data, omega, C)[self._free]
+        i = int(np.argmin(b))
+        return float(b[i]), int(self._free[i])
+
+    def advance(self, P, q, dt):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class SteadyHeatSolve(HeatSolve):
+    """Steady state ``K_II theta_I = Q_I`` by sparse direct solve (MODEL_SPEC §4 A, §8 item 5).
+
+    The factorisation (splu; symmetric ordering on triangle nets with isotropic/conservative
+    k, LU for grid and literal rows) is reused until the geometry is re-assembled (see the
+    module docstring); ``stats`` counts ``factorisations`` and ``reuses``. dt is ignored.
+    """
+
+    kind = "steady"
+    default_refresh_tol = DEFAULT_REFRESH_TOL
+
+    def __init__(self, *args, **kw):
+        super().__init__(*args, **kw)
+        self._lu = None
+        self._lu_version = -1
+
+    def advance(self, P, q, dt=None):
+        """Solve for the steady field on P with source q (per area); returns T ``(n,)``."""
+        self._update_geometry(P)
+        if self._lu_version != self._version:
+            self._lu = self._factor()
+            self._lu_version = self._version
+        else:
+            self.stats["reuses"] += 1
+        Q = self._source(q)
+        theta = np.zeros(self.n)
+        theta[self._free] = self._lu.solve(Q[self._free])
+        self._theta = theta
+        self.stats["steps"] += 1
+        return self.T
+
+
+class ImplicitHeatSolve(HeatSolve):
+    """Backward Euler ``(C_I/dt + K_II) theta^{n+1} = C_I theta^n / dt + Q_I`` (MODEL_SPEC §4).
+
+    Unconditionally stable; the factorisation is cached per (geometry version, dt).
+    """
+
+    kind = "implicit"
+    default_refresh_tol = DEFAULT_REFRESH_TOL
+
+    def __init__(self, *args, **kw):
+        super().__init__(*args, **kw)
+        self._lu = None
+        self._key = None
+
+    def advance(self, P, q, dt):
+        """One backward-Euler step of length dt (s); returns T ``(n,)``."""
+        dt = float(dt)
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ParameterError(f"dt: must be finite and > 0, got {dt!r}")
+        self._update_geometry(P)
+        f = self._free
+        key = (self._version, dt)
+        if key != self._key:
+            self._lu = self._factor(diag_shift=self._C[f] / dt)
+            self._key = key
+        else:
+            self.stats["reuses"] += 1
+        Q = self._source(q)
+        theta = np.zeros(self.n)
+        theta[f] = self._lu.solve(self._C[f] * self._theta[f] / dt + Q[f])
+        self._theta = theta
+        self.stats["steps"] += 1
+        return self.T
+
+
+class ExplicitHeatSolve(HeatSolve):
+    """Forward Euler exactly as Eq. 9-12, sub-stepped to the stable bound (MODEL_SPEC §5).
+
+    ``theta <- theta + h/C (Q - K theta)`` on the free nodes with the geometry of the start
+    of the step. If dt > safety * bound, dt is split into ``ceil(dt / (safety * bound))``
+    equal sub-steps (``on_large_dt="substep"``, default), or TimeStepError is raised
+    (``"raise"``), or the step is taken as is (``"allow"``, may blow up; for checking the bound).
+
+    Options: ``safety`` (theta, default 0.9), ``on_large_dt``. The operator is re-assembled
+    whenever P changes (``refresh_tol`` default 0).
+    """
+
+    kind = "explicit"
+    default_refresh_tol = 0.0
+
+    def __init__(self, *args, safety=DEFAULT_SAFETY, on_large_dt="substep", **kw):
+        safety = float(safety)
+        if not 0.0 < safety <= 1.0:
+            raise ParameterError(f"safety: expected 0 < safety <= 1, got {safety!r}")
+        if on_large_dt not in ("substep", "raise", "allow"):
+            raise ParameterError(
+                f"on_large_dt: expected 'substep', 'raise' or 'allow', got {on_large_dt!r}")
+        super().__init__(*args, **kw)
+        self.safety = safety
+        self.on_large_dt = on_large_dt
+        self._bound_version = -1
+
+    def explicit_bound(self, P=None) -> float:
+        """Stable step (s) on P (None: the current operator), no safety factor (MODEL_SPEC §5)."""
+        if P is None:
+            return self._current_bound()[0]
+        return self._bound_on(P)[0]
+
+    def _current_bound(self):
+        if self._bound_version != self._version:
+            self._bound = self._bound_on(None)
+            self._bound_version = self._version
+        return self._bound
+
+    def advance(self, P, q, dt):
+        """Advance by dt (s) with source q (per area); returns T ``(n,)``."""
+        dt = float(dt)
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ParameterError(f"dt: must be finite and > 0, got {dt!r}")
+        self._update_geometry(P)
+        bound, node = self._current_bound()
+        h_max = self.safety * bound
+        n_sub = 1
+        if dt > h_max * (1.0 + 1e-12):
+            if self.on_large_dt == "raise":
+                raise TimeStepError(
+                    f"dt: {dt:g} s exceeds the explicit heat bound safety*bound = {h_max:g} s "
+                    f"(node {node}, C = {self._C[node]:g}, K_ii = "
+                    f"{self._K.data[self._asm.diag_slot[node]]:g}; MODEL_SPEC §5)")
+            if self.on_large_dt == "substep":
+                n_sub = math.ceil(dt / h_max)
+        h = dt / n_sub
+        Q = self._source(q)
+        g = (h * self._free_f) / self._C
+        K = self._K
+        theta = self._theta.copy()
+        for _ in range(n_sub):
+            theta += g * (Q - K @ theta)
+        self._theta = theta
+        self.stats["substeps"] += n_sub
+        self.stats["steps"] += 1
+        return self.T
+
+
+class RelaxationHeatSolve(HeatSolve):
+    """A fixed number of relaxation sweeps toward the steady field per step (O(N) per step).
+
+    Options: ``sweeps`` (int >= 1, default 1), ``method`` "jacobi" (vectorised) |
+    "gauss_seidel" (SOR with ``omega``; numba kernel or numpy triangular solves,
+    ``backend="numba"|"numpy"``), ``omega`` (default 1: plain Jacobi / Gauss-Seidel).
+    Warm-started from the last field; dt is ignored (a step is a pseudo-time unit). The
+    operator is re-assembled whenever P changes (``refresh_tol`` default 0).
+    """
+
+    kind = "relaxation"
+    default_refresh_tol = 0.0
+
+    def __init__(self, *args, sweeps=1, method="jacobi", omega=1.0, backend="numba", **kw):
+        if method not in RELAXATION_METHODS:
+            raise ParameterError(f"method: expected one of {RELAXATION_METHODS}, got {method!r}")
+        if backend not in ("numba", "numpy"):
+            raise ParameterError(f"backend: expected 'numba' or 'numpy', got {backend!r}")
+        if int(sweeps) != sweeps or sweeps < 1:
+            raise ParameterError(f"sweeps: expected an integer >= 1, got {sweeps!r}")
+        omega = float(omega)
+        hi = 1.0 if method == "jacobi" else 2.0
+        if not (0.0 < omega <= hi) or (method == "gauss_seidel" and omega >= 2.0):
+            raise ParameterError(f"omega: expected 0 < omega {'<=' if hi == 1 else '<'} {hi} "
+                                 f"for {method}, got {omega!r}")
+        super().__init__(*args, **kw)
+        self.sweeps, self.method, self.omega, self.backend = int(sweeps), method, omega, backend
+        self._sub_version = -1
+
+    def _system(self):
+        """CSR ``K_II`` (fixed pattern, values refreshed per geometry version) and its diagonal."""
+        if not hasattr(self, "_csr_map"):
+            asm, f = self._asm, self._free
+            tags = sp.csr_matrix((np.arange(1, asm.nnz + 1, dtype=np.float64), asm.indices,
+                                  asm.indptr), shape=(asm.n, asm.n))
+            sub = tags[f][:, f].tocsr()
+            sub.sort_indices()
+            row = np.repeat(np.arange(f.size), np.diff(sub.indptr))
+            self._csr_map = sub.data.astype(np.int64) - 1
+            self._A = sp.csr_matrix((np.zeros(sub.nnz), sub.indices, sub.indptr), shape=sub.shape)
+            self._dpos = np.flatnonzero(sub.indices == row)
+        if self._sub_version != self._version:
+            self._A.data = self._K.data[self._csr_map]
+            self._sub_version = self._version
+        return self._A
+
+    def advance(self, P, q, dt=None):
+        """``sweeps`` sweeps toward ``K_II theta_I = Q_I`` on P; returns T ``(n,)``."""
+        self._update_geometry(P)
+        f = self._free
+        A = self._system()
+        b = self._source(q)[f]
+        x = self._theta[f]
+        if self.method == "jacobi":
+            x = jacobi_sweeps(A, A.data[self._dpos], b, x, self.sweeps, self.omega)
+        elif self.backend == "numba":
+            x = sor_sweeps_numba(A, self._dpos, b, x, self.sweeps, self.omega)
+        else:
+            x = sor_sweeps_numpy(A, self._dpos, b, x, self.sweeps, self.omega)
+        theta = np.zeros(self.n)
+        theta[f] = x
+        self._theta = theta
+        self.stats["sweeps"] += self.sweeps
+        self.stats["steps"] += 1
+        return self.T
+
+
+HEAT_SOLVE_KINDS = {
+    "steady": SteadyHeatSolve,
+    "implicit": ImplicitHeatSolve,
+    "explicit": ExplicitHeatSolve,
+    "relaxation": RelaxationHeatSolve,
+}
+
+_COMMON_OPTIONS = ("weights", "refresh_tol")
+_KIND_OPTIONS = {
+    "steady": (),
+    "implicit": (),
+    "explicit": ("safety", "on_large_dt"),
+    "relaxation": ("sweeps", "method", "omega", "backend"),
+}
+
+
+def make_heat_solve(kind, mesh, conductivity, capacity, supports, T0=0.0,
+                    anisotropy="conservative", geometry="current", **kind_options):
+    """Build a heat solve (MODEL_SPEC §4 switch "heat"; Eq. 3, 9-12).
+
+    Parameters
+    ----------
+    kind : "steady" | "implicit" | "explicit" | "relaxation"
+    mesh : SurfaceMesh (Eq. 11/12) or GridMesh (Eq. 9/10)
+    conductivity : k, float, ``(n,)`` or ``(n, 2)`` = (k_u, k_v) on grid nets (W/K)
+    capacity : a, float or ``(n,)`` (J/(K m^2))
+    supports : Dirichlet node ids B (T = T0)
+    T0 : boundary temperature; 0 required for ``anisotropy="literal"``
+    anisotropy : "isotropic" | "conservative" | "literal"
+    geometry : "current" | "rest"
+    kind_options : ``weights`` ("cotan" | "clamped"), ``refresh_tol`` (all kinds);
+        explicit: ``safety``, ``on_large_dt``; relaxation: ``sweeps``, ``method``, ``omega``,
+        ``backend``.
+
+    Returns
+    -------
+    HeatSolve with ``.reset``, ``.advance(P, q, dt)``, ``.T``, ``.stats``, ``.explicit_bound``.
+    """
+    if kind not in HEAT_SOLVE_KINDS:
+        raise ParameterError(f"kind: expected one of {tuple(HEAT_SOLVE_KINDS)}, got {kind!r}")
+    allowed = _COMMON_OPTIONS + _KIND_OPTIONS[kind]
+    unknown = sorted(set(kind_options) - set(allowed))
+    if unknown:
+        raise ParameterError(
+            f"{unknown[0]}: not an option of the {kind!r} heat solve (allowed: {allowed})")
+    return HEAT_SOLVE_KINDS[kind](mesh, conductivity, capacity, supports, T0=T0,
+                                  anisotropy=anisotropy, geometry=geometry, **kind_options)
