@@ -1,0 +1,97 @@
+"""FEMResult: the load path of a linear or SVK reference solve (docs/CONTRACT.md)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["FEMResult"]
+
+
+@dataclass(frozen=True)
+class FEMResult:
+    """Contact force against contact displacement along the load path.
+
+    Attributes
+    ----------
+    force : (n_steps + 1,)
+        Contact force along the load direction (N), starting at 0. Force control: the applied
+        force; displacement control: the reaction on the patch.
+    displacement : (n_steps + 1,)
+        Contact displacement along the load direction (m), starting at 0. Force control: the
+        contact node's displacement; displacement control: the prescribed value.
+    surface_displacement : (n_steps + 1, n_surface, 3)
+        Displacement of every surface node (m), in the SurfaceMesh node order.
+    newton_iterations : (n_steps,)
+        Newton iterations per load step (1 per step for the linear solve).
+    wall_time : float
+        Total wall time of the solve (s), assembly included.
+    model : str
+        ``"fem_linear"`` or ``"fem_svk"``.
+    load_factors : (n_steps + 1,)
+        Load factor of each recorded state, 0 .. 1.
+    contact_reaction, support_reaction : (n_steps + 1, 3)
+        Resultant internal (reaction) force on the contact patch DOFs and on the support DOFs
+        (N). At equilibrium ``support_reaction + applied force = 0``.
+    step_wall_times : (n_steps,)
+        Wall time of each load step (s).
+    order, n_dofs, n_tets : int
+        Element order, number of DOFs, number of tetrahedra.
+    info : dict
+        Solver details (solver used, cut-backs, minimum det F, limit-point flag).
+    """
+
+    force: np.ndarray
+    displacement: np.ndarray
+    surface_displacement: np.ndarray
+    newton_iterations: np.ndarray
+    wall_time: float
+    model: str
+    load_factors: np.ndarray
+    contact_reaction: np.ndarray
+    support_reaction: np.ndarray
+    step_wall_times: np.ndarray
+    order: int
+    n_dofs: int
+    n_tets: int
+    info: dict = field(default_factory=dict)
+
+    @property
+    def final_surface_displacement(self) -> np.ndarray:
+        """Surface displacement ``(n_surface, 3)`` at the final load."""
+        return self.surface_displacement[-1]
+
+    @property
+    def contact_stiffness(self) -> float:
+        """Secant stiffness of the first load step, force / displacement (N/m)."""
+        return float(self.force[1] / self.displacement[1])
+
+
+def readout(solid, basis, bc, u: np.ndarray, f_int: np.ndarray, load_factor: float) -> dict:
+    """Contact force and displacement, surface displacement and reactions of one state.
+
+    ``f_int`` is the internal force vector (N) at ``u``; on constrained DOFs it is the reaction
+    the constraint exerts on the body. Vector DOFs are interleaved (DOF ``3 i + k``).
+    """
+    d = bc.direction
+    comp_c = bc.contact_dofs % 3
+    contact_reaction = np.bincount(comp_c, weights=f_int[bc.contact_dofs], minlength=3)
+    support_reaction = np.bincount(bc.support_dofs % 3, weights=f_int[bc.support_dofs], minlength=3)
+    if bc.control == "displacement":
+        force = float(contact_reaction @ d)
+    else:
+        force = float(load_factor * (_total(bc.f_ext) @ d))
+    U = u[basis.nodal_dofs].T  # (n_vertices, 3)
+    return {
+        "force": force,
+        "displacement": float(u[bc.contact_node_dofs] @ d),
+        "surface": U[solid.surface_to_fem],
+        "contact_reaction": contact_reaction,
+        "support_reaction": support_reaction,
+    }
+
+
+def _total(f: np.ndarray) -> np.ndarray:
+    """Resultant (3,) of an interleaved nodal force vector."""
+    return np.bincount(np.arange(f.size) % 3, weights=f, minlength=3)
