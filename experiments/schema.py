@@ -157,11 +157,14 @@ _FIELDS = [
        spec="§4 S"),
     _f("model.saturation_T", "float", AUTO, "Saturation temperature T_s ('auto': the model's "
        "default).", dim="temperature", lo=0.0, open_lo=True, auto=True, spec="§4 S"),
-    _f("model.heat", "choice", "steady", "Heat solve.",
-       choices=("steady", "implicit", "explicit", "relaxation"), spec="§4 table, §8.5"),
-    _f("model.anisotropy", "choice", "conservative", "Anisotropy form: isotropic, "
-       "conservative (harmonic-mean edge k, div(k grad T)) or literal laplacian(k T).",
-       choices=("isotropic", "conservative", "literal"), spec="§4 table, §3 F5, §8.12"),
+    _f("model.saturation_f", "float", AUTO, "Saturation of the edge force |f_ij| <= f_max "
+       "('auto': none).", dim="force", lo=0.0, open_lo=True, auto=True, spec="§4 S"),
+    _f("model.heat", "choice", "auto", "Heat solve; 'auto' = the closure's default (steady; "
+       "implicit for W).", choices=("auto", "steady", "implicit", "explicit", "relaxation"),
+       spec="§4 table, §8.5"),
+    _f("model.anisotropy", "choice", "conservative", "Anisotropy form (matters only with a "
+       "conductivity_map): conservative (harmonic-mean edge k, div(k grad T)) or literal "
+       "laplacian(k T).", choices=("conservative", "literal"), spec="§4 table, §3 F5, §8.12"),
     _f("model.weights", "choice", "cotan", "Edge weights of triangle nets: cotan, or clamped "
        "w+.", choices=("cotan", "clamped"), spec="§6"),
     _f("model.source", "choice", "hooke", "Source law.",
@@ -192,8 +195,8 @@ _FIELDS = [
        spec="§8.3"),
     _f("model.tether_stiffness", "float", AUTO, "Tether K_c ('auto' = K_H, rigid punch).",
        dim="stiffness", lo=0.0, open_lo=True, auto=True, spec="§4 A"),
-    _f("model.spring_stiffness", "float", AUTO, "Closure E: edge spring k_s ('auto': the "
-       "model's default).", dim="stiffness", lo=0.0, open_lo=True, auto=True, spec="§4 E"),
+    _f("model.spring_stiffness", "float", AUTO, "Closure E: edge spring k_s ('auto': "
+       "E * thickness).", dim="stiffness", lo=0.0, open_lo=True, auto=True, spec="§4 E"),
     _f("model.thickness", "float", 0.01, "Thickness h (Eq. 5 source; lumped mass).",
        dim="length", lo=0.0, open_lo=True, spec="§8.9"),
     _f("model.dt", "float", AUTO, "Time step (s), or 'auto' (MODEL_SPEC §5 with safety).",

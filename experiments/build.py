@@ -1,0 +1,251 @@
+"""Turn a resolved Scene into heatsim and reference_fem objects (mesh, model, protocol, solid).
+
+This is the one place that knows both the scene keys (docs/SCENES.md) and the library APIs
+(docs/CONTRACT.md); every function takes the Scene and returns library objects.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from heatsim.errors import SceneError
+
+from experiments.scene import Scene
+from experiments.schema import AUTO
+
+__all__ = [
+    "resolution",
+    "build_mesh",
+    "build_supports",
+    "build_contact",
+    "conductivity_field",
+    "build_parameters",
+    "build_options",
+    "build_protocol",
+    "build_model",
+    "fem_surface",
+    "build_solid",
+    "load_direction",
+    "preflight",
+]
+
+
+def _auto(v):
+    return None if v == AUTO else v
+
+
+def resolution(scene: Scene) -> tuple[int, int]:
+    """(n_u, n_v) after ``geometry.level`` doublings."""
+    lv = scene["geometry.level"]
+    return scene["geometry.n_u"] * 2**lv, scene["geometry.n_v"] * 2**lv
+
+
+def _superquadric(scene: Scene):
+    from heatsim.shapes import Superquadric
+
+    return Superquadric(a=tuple(scene["geometry.a"]), eps=tuple(scene["geometry.eps"]))
+
+
+def build_mesh(scene: Scene):
+    """The HCA surface net: GridMesh (Eq. 9/10) or SurfaceMesh (Eq. 11/12), MODEL_SPEC §7."""
+    from heatsim import shapes
+
+    shape, kind = scene["geometry.shape"], scene["geometry.mesh"]
+    n_u, n_v = resolution(scene)
+    split = scene["geometry.split"]
+    if shape == "superquadric":
+        sq = _superquadric(scene)
+        if kind == "grid":
+            return shapes.superquadric_grid(sq, n_u=n_u, n_v=n_v)
+        if split == "diagonal":
+            raise SceneError("geometry.split = 'diagonal' is for planes; use 'checkerboard' or "
+                             "'short' on a superquadric")
+        return shapes.superquadric_trimesh(sq, n_u=n_u, n_v=n_v, split=split)
+    if shape == "plane":
+        size = tuple(scene["geometry.size"])
+        if kind == "grid":
+            return shapes.plane_grid(n_x=n_u, n_y=n_v, size=size)
+        if split == "short":
+            split = "checkerboard"
+        return shapes.plane_trimesh(n_x=n_u, n_y=n_v, size=size, split=split)
+    return shapes.sphere_trimesh(level=max(scene["geometry.level"], 1),
+                                 radius=scene["geometry.radius"])
+
+
+def build_supports(scene: Scene, mesh) -> np.ndarray:
+    """Support set B (Dirichlet and pinned): bottom rings, open border, or given nodes."""
+    from heatsim.shapes import support_bottom
+
+    kind = scene["supports.kind"]
+    if kind == "bottom":
+        nodes = support_bottom(mesh, scene["supports.fraction"])
+    elif kind == "border":
+        nodes = np.asarray(mesh.boundary_nodes)
+    else:
+        nodes = np.asarray(scene["supports.nodes"], dtype=np.int64)
+        if nodes.max() >= mesh.n_nodes:
+            raise SceneError(f"supports.nodes must be in [0, {mesh.n_nodes}), got node "
+                             f"{int(nodes.max())}")
+    return np.unique(np.asarray(nodes, dtype=np.int64))
+
+
+def build_contact(scene: Scene, mesh) -> int:
+    """Contact node c: top pole, plane centre, a given node, or the node nearest a point."""
+    from heatsim.shapes import centre_node, top_node
+
+    kind = scene["contact.kind"]
+    if kind == "top":
+        return int(top_node(mesh))
+    if kind == "centre":
+        return int(centre_node(mesh))
+    if kind == "node":
+        c = scene["contact.node"]
+        if c >= mesh.n_nodes:
+            raise SceneError(f"contact.node must be in [0, {mesh.n_nodes}), got {c}")
+        return int(c)
+    return int(mesh.nearest_node(np.asarray(scene["contact.point"])))
+
+
+def conductivity_field(scene: Scene, mesh):
+    """k: the scalar base value, or ``(n,)`` with the conductivity_map regions applied."""
+    k0 = scene["model.conductivity"]
+    regions = scene["model.conductivity_map"]
+    if not regions:
+        return k0
+    X = np.asarray(mesh.points)
+    k = np.full(len(X), k0)
+    for reg in regions:
+        if reg["shape"] == "box":
+            inside = np.all((X >= reg["lo"]) & (X <= reg["hi"]), axis=1)
+        else:
+            inside = np.linalg.norm(X - np.asarray(reg["centre"]), axis=1) <= reg["radius"]
+        k[inside] = k0 * reg["factor"]
+    return k
+
+
+def build_parameters(scene: Scene, mesh):
+    """heatsim.ModelParameters (SI) from the scene's material and model keys."""
+    from heatsim.parameters import ModelParameters
+
+    lumped = scene["model.mass"] == "lumped"
+    return ModelParameters(
+        mass=1.0 if lumped else scene["model.mass"],
+        areal_density=scene["material.density"] * scene["model.thickness"] if lumped else None,
+        damping=scene["model.damping"],
+        conductivity=conductivity_field(scene, mesh),
+        capacity=scene["model.capacity"],
+        T0=scene["model.T0"],
+        young=scene["material.E"],
+        poisson=scene["material.nu"],
+        K_c=_auto(scene["model.tether_stiffness"]),
+        contact_radius=_auto(scene["contact.radius"]),
+        thickness=scene["model.thickness"],
+        spring_stiffness=_auto(scene["model.spring_stiffness"]),
+        T_sat=_auto(scene["model.saturation_T"]),
+        f_max=_auto(scene["model.saturation_f"]),
+    )
+
+
+def build_options(scene: Scene):
+    """heatsim.ModelOptions from the scene's model switches (MODEL_SPEC §4 table)."""
+    from heatsim.parameters import ModelOptions
+
+    heat_options = {}
+    if scene["geometry.mesh"] == "triangle":
+        heat_options["weights"] = scene["model.weights"]
+    return ModelOptions(
+        closure=scene["model.closure"],
+        saturation=scene["model.saturation"],
+        heat=_auto(scene["model.heat"]),
+        anisotropy=scene["model.anisotropy"],
+        source=scene["model.source"],
+        sign=scene["model.sign"],
+        edge_weighting=scene["model.edge_weighting"],
+        integrator=scene["model.integrator"],
+        geometry=scene["model.geometry"],
+        target_direction=scene["model.target_direction"],
+        energy_map=scene["model.energy_map"],
+        dt=_auto(scene["model.dt"]),
+        safety=scene["model.safety"],
+        heat_options=heat_options,
+    )
+
+
+def load_direction(scene: Scene) -> np.ndarray:
+    """Unit load direction: -z compressive, +z tensile (MODEL_SPEC §7)."""
+    return np.array([0.0, 0.0, -1.0 if scene["load.direction"] == "compressive" else 1.0])
+
+
+def build_protocol(scene: Scene):
+    """ForceRamp, StepHold or DisplacementControl from the scene's load keys."""
+    from heatsim import loads
+
+    d = load_direction(scene)
+    rate, peak, hold = scene["load.rate"], scene["load.peak"], scene["load.hold"]
+    if scene["load.protocol"] == "step":
+        return loads.StepHold(force=peak, hold=max(hold, 1e-12), direction=d)
+    cls = loads.ForceRamp if scene["load.control"] == "force" else loads.DisplacementControl
+    return cls(rate=rate, peak=peak, hold=hold, unload=scene["load.unload"], direction=d)
+
+
+def build_model(scene: Scene, mesh=None):
+    """(model, mesh, supports, contact) for the scene."""
+    from heatsim.model import HeatAnalogyModel
+
+    mesh = build_mesh(scene) if mesh is None else mesh
+    supports = build_supports(scene, mesh)
+    contact = build_contact(scene, mesh)
+    model = HeatAnalogyModel(mesh, supports, contact, build_parameters(scene, mesh),
+                             build_options(scene))
+    return model, mesh, supports, contact
+
+
+def fem_surface(scene: Scene, mesh):
+    """The triangle net the FEM solid is built on (its first nodes are the HCA nodes for
+    triangle nets); grid nets use the triangle net of the same shape and resolution."""
+    from heatsim import shapes
+    from heatsim.mesh import SurfaceMesh
+
+    if isinstance(mesh, SurfaceMesh):
+        surf = mesh
+    elif scene["geometry.shape"] == "superquadric":
+        n_u, n_v = resolution(scene)
+        surf = shapes.superquadric_trimesh(_superquadric(scene), n_u=n_u, n_v=n_v)
+    else:
+        n_u, n_v = resolution(scene)
+        surf = shapes.plane_trimesh(n_x=n_u, n_y=n_v, size=tuple(scene["geometry.size"]))
+    proj = _superquadric(scene).project_radially if scene["geometry.shape"] == "superquadric" \
+        else None
+    for _ in range(scene["references.level"]):
+        surf = surf.refined(project=proj)
+    return surf
+
+
+def build_solid(scene: Scene, surf):
+    """Conforming tetrahedral solid: radial layers (closed bodies) or an extruded plate."""
+    from reference_fem.solid import extruded_plate, radial_solid
+
+    if scene["geometry.shape"] == "plane":
+        return extruded_plate(surf, scene["references.plate_thickness"],
+                              n_layers=max(2, scene["references.n_layers"]))
+    return radial_solid(surf, n_layers=scene["references.n_layers"])
+
+
+def preflight(scene: Scene) -> None:
+    """Build the mesh, supports, contact, parameters and protocol (cheap), so that scene
+    errors only found against the mesh (contact in B, node ids) are bad input, not runs."""
+    from heatsim.errors import HeatsimError
+
+    try:
+        mesh = build_mesh(scene)
+        supports = build_supports(scene, mesh)
+        contact = build_contact(scene, mesh)
+        build_parameters(scene, mesh)
+        build_options(scene)
+        build_protocol(scene)
+    except SceneError:
+        raise
+    except HeatsimError as exc:
+        raise SceneError(f"{scene.source or scene.name}: {exc}") from exc
+    if contact in set(supports.tolist()):
+        raise SceneError(f"{scene.source or scene.name}: contact node {contact} is a support "
+                         "node (MODEL_SPEC §6); change contact.* or supports.*")

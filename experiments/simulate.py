@@ -1,0 +1,205 @@
+"""The real run function: one scene through the heat-analogy model and its FEM references.
+
+:func:`simulate_scene` builds the model (experiments.build), runs the load protocol, runs the
+linear and/or SVK references at the peak load, and returns a RunResult with
+
+- row: ``metric.hca.*`` (contact displacement at the peak, peak force, steps, dt, nonlinearity
+  index, equilibrium/drift flags), ``metric.fem_<kind>.*`` (field RMS/max error, curve L2
+  error, stiffness ratio, nonlinearity, contact displacement, Newton iterations) and
+  ``time.*`` (setup, solve, per_step, fem_<kind>) wall times;
+- curves: ``hca`` (time, force, displacement) and ``fem_<kind>`` (pseudo-time = load factor
+  times the loading time);
+- fields: the arrays of ``fields/<run_id>.npz`` (docs/CONTRACT.md).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+import pandas as pd
+
+from experiments import metrics as M
+from experiments.build import (build_contact, build_model, build_protocol, build_solid,
+                               build_supports, fem_surface, load_direction)
+from experiments.runner import RunResult
+from experiments.scene import Scene
+
+__all__ = ["simulate_scene", "compare_time", "run_reference"]
+
+
+def compare_time(protocol) -> float:
+    """End of loading and hold (before unloading): where HCA is compared with FEM."""
+    t, t_end = 0.0, 0.0
+    for seg in protocol.segments:
+        if seg.kind == "unload":
+            break
+        t += seg.duration
+        t_end = t
+    return t_end
+
+
+def _fem_load(scene: Scene, d: np.ndarray):
+    from reference_fem.loads import DisplacementLoad, ForceLoad
+
+    peak = scene["load.peak"]
+    if scene["load.control"] == "force":
+        return ForceLoad(tuple(peak * d))
+    return DisplacementLoad(tuple(peak * d))
+
+
+def run_reference(scene: Scene, kind: str, mesh, contact: int):
+    """Solve one FEM reference ('linear' or 'svk'); returns (FEMResult, surface, u_ref (n,3))."""
+    from heatsim.mesh import SurfaceMesh
+    from reference_fem.loads import contact_patch
+    from reference_fem.materials import Material
+
+    surf = fem_surface(scene, mesh)
+    solid = build_solid(scene, surf)
+    supports = build_supports(scene, surf)
+    c_fem = contact if isinstance(mesh, SurfaceMesh) else int(
+        surf.nearest_node(mesh.points[contact]))
+    r = scene["contact.radius"]
+    patch = contact_patch(surf, c_fem, None if r == "auto" else r)
+    material = Material(scene["material.E"], scene["material.nu"])
+    load = _fem_load(scene, load_direction(scene))
+    order = scene["references.order"]
+    if kind == "linear":
+        from reference_fem.linear import solve_linear
+
+        res = solve_linear(solid, material, supports, patch, load, order=order)
+    else:
+        from reference_fem.svk import solve_svk
+
+        res = solve_svk(solid, material, supports, patch, load, order=order,
+                        n_steps=scene["references.svk_steps"])
+    u_fem = np.asarray(res.surface_displacement[-1])
+    if isinstance(mesh, SurfaceMesh):
+        u_ref = u_fem[: mesh.n_nodes]  # refined surfaces keep the HCA nodes first
+    else:
+        u_ref = M.interpolate_on_surface(mesh.points, np.asarray(surf.points),
+                                         np.asarray(surf.faces), u_fem)
+    return res, surf, u_ref
+
+
+def _warning_text(caught) -> str:
+    seen = []
+    for w in caught:
+        txt = f"{w.category.__name__}: {w.message}"
+        if txt not in seen:
+            seen.append(txt)
+    text = "; ".join(seen)
+    return text if len(text) < 500 else text[:497] + "..."
+
+
+def simulate_scene(scene: Scene) -> RunResult:
+    """Run ``scene`` (model + requested references); see the module docstring."""
+    t0 = time.perf_counter()
+    row: dict = {}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model, mesh, supports, contact = build_model(scene)
+        protocol = build_protocol(scene)
+        t_cmp = compare_time(protocol)
+        n_snap = scene["model.snapshots"]
+        snap_times = list(np.linspace(0.0, protocol.duration, n_snap + 1)[1:]) if n_snap else []
+        outs = sorted(set(snap_times + [t_cmp]))
+        row["time.setup"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        traj = model.simulate(protocol, output_times=outs,
+                              record_every=scene["model.record_every"],
+                              on_instability="return")
+        row["time.solve"] = time.perf_counter() - t1
+    status = {"ok": "ok", "unstable": "unstable"}.get(traj.status, "failed")
+    messages = [f"{traj.status}: {traj.message}" if status == "failed" else traj.message]
+    X = np.asarray(traj.rest_points if traj.rest_points is not None else mesh.points)
+    P_cmp = _positions_at(traj, t_cmp)
+    u_hca = P_cmp - X
+    d_hat = load_direction(scene)
+    d_cmp = float(u_hca[contact] @ d_hat)
+    f = np.asarray(traj.force)
+    d = np.asarray(traj.displacement)
+    row.update({
+        "metric.hca.contact_displacement": d_cmp,
+        "metric.hca.peak_force": float(np.max(np.abs(f))) if len(f) else float("nan"),
+        "metric.hca.final_displacement": float(d[-1]) if len(d) else float("nan"),
+        "metric.hca.max_displacement": float(np.max(np.linalg.norm(u_hca, axis=1))),
+        "metric.hca.max_temperature": float(np.max(traj.temperature)),
+        "metric.hca.n_steps": int(traj.n_steps),
+        "metric.hca.dt": float(traj.dt),
+        "metric.hca.equilibrium": int(bool(traj.equilibrium)),
+        "metric.hca.drifting": int(bool(traj.drifting)),
+        "metric.hca.nonlinearity": M.nonlinearity_index(d, f),
+        "metric.hca.n_nodes": int(mesh.n_nodes),
+        "time.per_step": float(traj.wall_time_per_step),
+    })
+    curves = [pd.DataFrame({"model": "hca", "time": traj.times, "force": f,
+                            "displacement": d})]
+    fields = _fields(scene, model, traj, mesh, contact, supports, snap_times)
+    if status != "failed":
+        for kind in scene["references.models"]:
+            key = f"fem_{kind}"
+            t2 = time.perf_counter()
+            with warnings.catch_warnings(record=True) as caught_fem:
+                warnings.simplefilter("always")
+                try:
+                    res, _, u_ref = run_reference(scene, kind, mesh, contact)
+                except Exception as exc:  # the HCA result stays; the reference is reported
+                    status = "failed"
+                    messages.append(f"{key}: {type(exc).__name__}: {exc}")
+                    continue
+                finally:
+                    caught.extend(caught_fem)
+            row[f"time.{key}"] = time.perf_counter() - t2
+            fd, ff = np.asarray(res.displacement), np.asarray(res.force)
+            rms, mx = M.field_errors(u_hca, u_ref, fd[-1])
+            row.update({
+                f"metric.{key}.contact_displacement": float(fd[-1]),
+                f"metric.{key}.disp_rms": rms,
+                f"metric.{key}.disp_max": mx,
+                f"metric.{key}.curve_l2": M.curve_l2_error(d, f, fd, ff),
+                f"metric.{key}.stiffness_ratio": M.stiffness_ratio(d, f, fd, ff),
+                f"metric.{key}.nonlinearity": M.nonlinearity_index(fd, ff),
+                f"metric.{key}.newton_iterations": int(np.sum(res.newton_iterations)),
+            })
+            lf = np.asarray(getattr(res, "load_factors", np.linspace(0, 1, len(fd))))
+            curves.append(pd.DataFrame({"model": key, "time": lf * t_cmp, "force": ff,
+                                        "displacement": fd}))
+            fields[f"{key}_displacement"] = np.asarray(u_ref)
+    messages.append(_warning_text(caught))
+    row["status"] = status
+    row["message"] = "; ".join(m for m in messages if m)
+    return RunResult(row, pd.concat(curves, ignore_index=True), fields)
+
+
+def _positions_at(traj, t: float) -> np.ndarray:
+    keys = np.asarray(sorted(traj.positions))
+    k = keys[np.argmin(np.abs(keys - t))]
+    return np.asarray(traj.positions[float(k)])
+
+
+def _fields(scene, model, traj, mesh, contact, supports, snap_times) -> dict:
+    from experiments.build import conductivity_field
+
+    X = np.asarray(mesh.points)
+    k = np.broadcast_to(np.asarray(conductivity_field(scene, mesh), float), (len(X),))
+    faces = traj.faces if traj.faces is not None else np.zeros((0, 3), np.int64)
+    out = {
+        "rest_points": X,
+        "points": np.asarray(traj.final_positions),
+        "faces": np.asarray(faces, dtype=np.int64),
+        "temperature": np.asarray(traj.temperature),
+        "conductivity": np.ascontiguousarray(k),
+        "supports": np.asarray(supports, dtype=np.int64),
+        "contact": np.asarray(contact, dtype=np.int64),
+    }
+    if snap_times:
+        keys = sorted(t for t in traj.positions)
+        ts = [min(keys, key=lambda x, t=t: abs(x - t)) for t in snap_times]
+        out["snapshots_times"] = np.asarray(ts)
+        out["snapshots_points"] = np.stack([traj.positions[t] for t in ts])
+        temps = getattr(traj, "temperatures", {}) or {}
+        if all(t in temps for t in ts):
+            out["snapshots_temperature"] = np.stack([temps[t] for t in ts])
+    return out
