@@ -135,7 +135,12 @@ def nodal_sum(incidence: sp.csr_matrix, f: np.ndarray) -> np.ndarray:
 
 
 def thermal_forces(T, P, edges, incidence, k, anisotropy="conservative", weights=None):
-    """Thermal internal forces g^th (Eq. 17-19) on geometry P (n, 3); returns (n, 3)."""
+    """Thermal internal forces g^th (Eq. 17-19) on geometry P (n, 3); returns (n, 3).
+
+    k : scalar or (n,) node conductivity (harmonic edge mean for "conservative").
+    """
+    if anisotropy == "conservative":
+        k = edge_conductivity(k, edges, anisotropy)
     d = P[edges[:, 1]] - P[edges[:, 0]]
     L2 = np.einsum("ij,ij->i", d, d)
     c = thermal_coefficients(T, edges, L2, k, anisotropy, weights)
@@ -180,7 +185,7 @@ def spring_forces(d: np.ndarray, L: np.ndarray, L0: np.ndarray, k_s: float,
     s_e = k_s (L - L0) e_ij. Returns (n, 3).
     """
     s = (k_s * (L - L0) / L)[:, None] * d
-    return -np.asarray(D @ s)
+    return np.asarray(D @ s)
 
 
 class ThermalForceKernel:

@@ -223,8 +223,12 @@ class ModelOptions:
     heat_options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self):
+        from heatsim.closures import CLOSURES  # closures register themselves (plug-ins)
+
         for key, (allowed, section, _) in OPTION_TABLE.items():
             v = getattr(self, key)
+            if key == "closure":
+                allowed = tuple(CLOSURES)
             if not any(v is a or (type(v) is type(a) and v == a) for a in allowed):
                 raise ParameterError(
                     f"{key}: allowed values {list(allowed)} (MODEL_SPEC {section}); got {v!r}")
