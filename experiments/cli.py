@@ -99,10 +99,19 @@ def _out_dir(args, name: str) -> Path:
     return Path(args.out) if getattr(args, "out", None) else Path("results") / name
 
 
+def _preflight(scenes) -> None:
+    """Build every scene's mesh, supports, contact and protocol before anything is written."""
+    from experiments.build import preflight
+
+    for sc in scenes:
+        preflight(sc)
+
+
 def _cmd_run(args) -> int:
     from experiments.driver import run_sweep, summary_table
 
     scene = load_scene(args.scene, quick=args.quick, overrides=_parse_set(args.set))
+    _preflight([scene])
     sweep = Sweep(scene.name, (scene,), {}, str(args.scene), str(args.scene),
                   file_hash(args.scene), args.quick)
     out = _out_dir(args, scene.name)
@@ -122,6 +131,7 @@ def _cmd_sweep(args) -> int:
     if args.workers < 1:
         raise _BadInput(f"--workers must be >= 1, got {args.workers}")
     sweep = load_sweep(args.sweep, quick=args.quick)
+    _preflight(sweep.scenes)
     out = _out_dir(args, sweep.name)
     runs = run_sweep(sweep, out, workers=args.workers, dask=args.dask,
                      progress=not args.no_progress, retry_failed=args.retry_failed)

@@ -8,7 +8,6 @@ flight. The tables are consolidated at the end, and also when the sweep is inter
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
 import os
 import platform
 import subprocess
@@ -116,6 +115,7 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
     t0 = time.perf_counter()
     try:
         tasks = [(s.run_id, (run_fn, s.to_dict())) for s in todo]
+        by_id = {s.run_id: s for s in todo}
         for rid, res in ex.map_unordered(execute_run, tasks):
             if isinstance(res, WorkerLost):
                 counts["lost"] += 1
@@ -123,6 +123,9 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
                       file=sys.stderr)
                 continue
             curves = pd.DataFrame(res["curves"])
+            given = by_id[rid].given
+            for k in sweep.axes:  # the swept values as written (scene units), for legends
+                res["row"][f"given.{k}"] = given.get(k)
             store.write_record(rid, res["row"], curves, res["fields"])
             status = res["row"].get("status", "ok")
             counts[status] = counts.get(status, 0) + 1
@@ -145,13 +148,15 @@ def summary_table(runs: pd.DataFrame, axes: dict | None = None, max_rows: int = 
     """A compact text table: run id, swept parameters, status and the main metrics."""
     if runs is None or not len(runs):
         return "(no runs)"
-    cols = ["run_id"] + [k for k in (axes or {}) if k in runs.columns] + ["status"]
+    cols = ["run_id"] + [k if f"given.{k}" not in runs.columns else f"given.{k}"
+                         for k in (axes or {}) if k in runs.columns] + ["status"]
     preferred = ["metric.hca.contact_displacement", "metric.hca.peak_force",
                  "metric.fem_linear.disp_rms", "metric.fem_svk.disp_rms",
                  "metric.fem_linear.stiffness_ratio", "metric.hca.n_steps", "time.total"]
     cols += [c for c in preferred if c in runs.columns]
     tab = runs[cols].head(max_rows).copy()
-    tab.columns = [c.replace("metric.", "").replace("time.", "t_") for c in tab.columns]
+    tab.columns = [c.replace("metric.", "").replace("time.", "t_").replace("given.", "")
+                   for c in tab.columns]
     with pd.option_context("display.width", 200, "display.max_columns", 20,
                            "display.float_format", lambda x: f"{x:.4g}"):
         text = tab.to_string(index=False)
@@ -161,6 +166,3 @@ def summary_table(runs: pd.DataFrame, axes: dict | None = None, max_rows: int = 
         text += f" (first {max_rows} of {len(runs)} rows shown)"
     return text
 
-
-def _digest(text: str) -> str:  # pragma: no cover - helper kept for report ids
-    return hashlib.sha256(text.encode()).hexdigest()[:12]

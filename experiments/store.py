@@ -91,8 +91,9 @@ def order_columns(columns) -> list[str]:
     status = [c for c in ("status", "message") if c in cols]
     metrics = sorted(c for c in cols if c.startswith("metric."))
     timings = sorted(c for c in cols if c.startswith("time."))
-    rest = sorted(c for c in cols if c not in head + status + metrics + timings)
-    return head + rest + status + metrics + timings
+    given = sorted(c for c in cols if c.startswith("given."))
+    rest = sorted(c for c in cols if c not in head + status + metrics + timings + given)
+    return head + rest + given + status + metrics + timings
 
 
 def _cell(v):
