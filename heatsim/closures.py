@@ -98,9 +98,8 @@ class Tethered(Closure):
 
     def internal_force(self, P, V, T):
         m = self.model
-        g = self.thermal(P, T)
-        g += m.kappa[:, None] * (P - m.X)
-        return g
+        Pg = m.X if m.force_geometry_rest else P
+        return m.kernel(T, Pg, m.edge_weights_at(Pg), kappa=m.kappa, X=m.X, P_tether=P)
 
     def stiffness(self, P, T):
         return self.thermal_stiffness(P, T) + self.model.kappa

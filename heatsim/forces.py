@@ -41,11 +41,21 @@ __all__ = [
 BACKENDS = ("numba", "numpy")
 
 
-def _fused_thermal(P, T, i, j, k, literal, w, use_w, T0, T_sat, f_max, g, K):
+def _fused_thermal(P, T, i, j, k, literal, w, use_w, T0, T_sat, f_max, g, K,
+                   use_kappa, kappa, X, Pt):
     """One pass over the edges: c_e (Eq. 18), g += c_e d_e at both ends (Eq. 19, F2),
-    K += 2 |c_e| at both ends (§5). Saturation of §4 S when T_sat / f_max > 0."""
-    g[:] = 0.0
-    K[:] = 0.0
+    K += 2 |c_e| at both ends (§5). Saturation of §4 S when T_sat / f_max > 0. With
+    use_kappa, the tether kappa_n (Pt_n - X_n) is added and kappa to K (closure A)."""
+    if use_kappa:
+        for n in range(g.shape[0]):
+            kn = kappa[n]
+            g[n, 0] = kn * (Pt[n, 0] - X[n, 0])
+            g[n, 1] = kn * (Pt[n, 1] - X[n, 1])
+            g[n, 2] = kn * (Pt[n, 2] - X[n, 2])
+            K[n] = kn
+    else:
+        g[:] = 0.0
+        K[:] = 0.0
     for e in range(i.shape[0]):
         a = i[e]
         b = j[e]
@@ -231,14 +241,21 @@ class ThermalForceKernel:
         self._k_arr = np.ascontiguousarray(np.broadcast_to(self.k, (n_e,) if
                                            anisotropy == "conservative" else (n,)), dtype=float)
         self._w_dummy = np.ones(1)
+        self._P_dummy = np.zeros((1, 3))
+        self._literal = anisotropy == "literal"
+        self._T0, self._T_sat, self._f_max = float(T0), float(T_sat or 0.0), float(f_max or 0.0)
 
-    def _fused(self, T, P, weights):
+    def _fused(self, T, P, weights, kappa=None, X=None, P_tether=None):
         w = self.weights if weights is None else weights
-        _fused_thermal_numba(P, np.ascontiguousarray(T, dtype=float), self.i, self.j,
-                             self._k_arr, self.anisotropy == "literal",
+        use_kappa = kappa is not None
+        _fused_thermal_numba(P, T, self.i, self.j,
+                             self._k_arr, self._literal,
                              self._w_dummy if w is None else w, w is not None,
-                             float(self.T0), float(self.T_sat or 0.0), float(self.f_max or 0.0),
-                             self._g, self._K)
+                             self._T0, self._T_sat, self._f_max, self._g, self._K, use_kappa,
+                             kappa if use_kappa else self._w_dummy,
+                             X if use_kappa else self._P_dummy,
+                             (P if P_tether is None else P_tether) if use_kappa
+                             else self._P_dummy)
 
     def geometry(self, P: np.ndarray):
         """Edge vectors d = P_j - P_i and squared lengths (buffers reused)."""
@@ -257,18 +274,27 @@ class ThermalForceKernel:
             clamp_coefficients(c, np.sqrt(L2), self.f_max)
         return c
 
-    def __call__(self, T: np.ndarray, P: np.ndarray, weights=None) -> np.ndarray:
-        """g^th (n, 3) (Eq. 19); a new array (the caller may modify it)."""
+    def __call__(self, T: np.ndarray, P: np.ndarray, weights=None, kappa=None, X=None,
+                 P_tether=None) -> np.ndarray:
+        """g^th (n, 3) (Eq. 19) on geometry P; with `kappa` (n,) and rest points `X` the tether
+        kappa (P_tether - X) of closure A is added (P_tether defaults to P). A new array."""
+        T = np.ascontiguousarray(T, dtype=float)
         if self.backend == "numba":
-            self._fused(T, P, weights)
+            self._fused(T, P, weights, kappa, X, P_tether)
             return self._g.copy()
         c = self.coefficients(T, P, weights)
         np.multiply(c[:, None], self._d, out=self._f)
-        return self.incidence @ self._f
+        g = self.incidence @ self._f
+        if kappa is not None:
+            g += kappa[:, None] * ((P if P_tether is None else P_tether) - X)
+        return g
 
-    def stiffness(self, T: np.ndarray, P: np.ndarray, weights=None) -> np.ndarray:
-        """Per-node thermal stiffness bound 2 sum_j |c_ij| (§5), shape (n,)."""
+    def stiffness(self, T: np.ndarray, P: np.ndarray, weights=None, kappa=None) -> np.ndarray:
+        """Per-node stiffness bound 2 sum_j |c_ij| (+ kappa) (§5), shape (n,)."""
+        T = np.ascontiguousarray(T, dtype=float)
         if self.backend == "numba":
             self._fused(T, P, weights)
-            return self._K.copy()
-        return thermal_stiffness(self.coefficients(T, P, weights), self.incidence)
+            K = self._K.copy()
+        else:
+            K = thermal_stiffness(self.coefficients(T, P, weights), self.incidence)
+        return K if kappa is None else K + kappa

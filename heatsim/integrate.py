@@ -138,6 +138,7 @@ def _fused_step_py(P, V, g, F, c, inv_m, gamma, dt, pinned, X, symplectic, R, v2
     """Reference loop of `fused_step` (compiled by numba)."""
     vmax = -1.0
     imax = 0
+    nan_node = -1
     for n in range(P.shape[0]):
         if pinned[n]:
             for d in range(3):
@@ -161,9 +162,14 @@ def _fused_step_py(P, V, g, F, c, inv_m, gamma, dt, pinned, X, symplectic, R, v2
                 V[n, d] += dt * a
             s += V[n, d] * V[n, d]
         v2[n] = s
-        if not s <= vmax:  # also catches NaN
+        if not s == s:  # NaN: report the first such node as -(n + 1)
+            if nan_node < 0:
+                nan_node = n
+        elif s > vmax:
             vmax = s
             imax = n
+    if nan_node >= 0:
+        return -(nan_node + 1)
     return imax
 
 
@@ -175,7 +181,7 @@ def fused_step(P, V, g, F, c, inv_m, gamma, dt, pinned, X, symplectic, R, v2, ba
     v2 = |V|^2 per node written, in one pass (numba) or with numpy (reference).
 
     P, V, g, X, R : (n, 3); F : (3,) force at node c; inv_m, gamma : (n,); pinned : (n,) bool.
-    Returns the index of the fastest node.
+    Returns the index of the fastest node, or -(k + 1) when node k has a NaN speed.
     """
     if backend == "numba" and _fused_step_numba is not None:
         return _fused_step_numba(P, V, g, F, c, inv_m, gamma, dt, pinned, X, symplectic, R, v2)
@@ -191,7 +197,10 @@ def fused_step(P, V, g, F, c, inv_m, gamma, dt, pinned, X, symplectic, R, v2, ba
     P[pinned] = X[pinned]
     V[pinned] = 0.0
     np.einsum("ij,ij->i", V, V, out=v2)
-    return int(np.argmax(np.where(np.isnan(v2), np.inf, v2)))
+    nan = np.flatnonzero(np.isnan(v2))
+    if nan.size:
+        return -(int(nan[0]) + 1)
+    return int(np.argmax(v2))
 
 
 def equilibrium_reached(residual: np.ndarray, V: np.ndarray, dt: float, free: np.ndarray,
@@ -241,8 +250,12 @@ class StabilityGuard:
         if v2 is None:
             v2 = np.einsum("ij,ij->i", V, V)
             imax = None
+        if imax is not None and imax < 0:
+            node = -imax - 1
+            raise StabilityError(f"non-finite velocity at node {node}, step {step} "
+                                 f"(MODEL_SPEC §5)", step=step, node=node)
         vmax2 = v2[imax] if imax is not None else v2.max()
-        if not np.isfinite(vmax2) or (imax is not None and not np.isfinite(v2.sum())):
+        if not np.isfinite(vmax2):
             node = int(np.flatnonzero(~np.isfinite(v2))[0])
             raise StabilityError(f"non-finite velocity at node {node}, step {step} "
                                  f"(MODEL_SPEC §5)", step=step, node=node)

@@ -153,6 +153,7 @@ class HeatAnalogyModel:
         self._zero3 = np.zeros(3)
         self._v2 = np.zeros(n)
         self._imax = 0
+        self._q_key, self._q_val = None, 0.0
         self._q = np.zeros(n)
         self._acc = np.empty((n, 3))
         self.reset()
@@ -217,13 +218,21 @@ class HeatAnalogyModel:
         if F_mag == 0.0:
             return 0.0
         o, p = self.options, self.params
+        if o.source != "self_consistent":
+            key = (F_vec[0], F_vec[1], F_vec[2])
+            if key == self._q_key:
+                return self._q_val
+            self._q_key = None
         F_hat = F_vec / F_mag
         S = None
         if o.source == "self_consistent":
             S = float(np.dot(P[self.contact] - self.X[self.contact], F_hat))
         mag = source_magnitude(o.source, F_mag, self.A_c, self.K_H, S_contact=S,
                                young=p.young, thickness=p.thickness)
-        return signed_source(mag, o.sign, is_compressive(F_hat, self.rest_normals[self.contact]))
+        q = signed_source(mag, o.sign, is_compressive(F_hat, self.rest_normals[self.contact]))
+        if o.source != "self_consistent":
+            self._q_key, self._q_val = key, q
+        return q
 
     # ----------------------------------------------------------------------- time step
     def stiffness_bound(self, F_mag: float, direction=(0.0, 0.0, -1.0), P=None, T=None):
@@ -439,7 +448,10 @@ class HeatAnalogyModel:
                             t += skipped
                             break
                 if hold:
-                    rest_speed = o.equilibrium_motion_tol * self.L_bar / dt
+                    # at rest: below the equilibrium motion tolerance or 1e-8 of the
+                    # terminal speed |F|/gamma (round-off floor)
+                    rest_speed = max(o.equilibrium_motion_tol * self.L_bar / dt,
+                                     1e-8 * F_peak / float(self.damping.min()))
                     drift.rest_speed = rest_speed
                     drifting = (not equilibrium) and drift.drifting
                     while k_out < len(outs) and t >= outs[k_out] - 1e-12 * max(t, 1.0):
@@ -481,7 +493,7 @@ class HeatAnalogyModel:
         net thermal thrust sum_free g^th, the tether sum sum_free kappa u (A, T), the support
         reaction sum_B g, and sum_free g (= F at equilibrium)."""
         free = self.free
-        g = self.g
+        g = self.g.copy()
         out = {"F": self.reaction.copy(), "sum_free_g": g[free].sum(axis=0),
                "support_reaction": g[~free].sum(axis=0)}
         if self.options.closure != "T":
