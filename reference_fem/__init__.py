@@ -20,6 +20,7 @@ from reference_fem.loads import (
 from reference_fem.materials import (
     ElasticityAssembler,
     Material,
+    svk_energy_density,
     svk_first_pk,
     svk_hydrostatic_stretch,
     svk_second_pk,
@@ -29,7 +30,7 @@ from reference_fem.materials import (
 from reference_fem.quality import quality_report
 from reference_fem.result import FEMResult
 from reference_fem.solid import SolidMesh, extruded_plate, radial_solid, solid_from_file, to_skfem
-from reference_fem.svk import NewtonOptions, newton_path, solve_svk
+from reference_fem.svk import NewtonOptions, limit_load_factor, newton_path, solve_svk
 
 __all__ = [
     "SolidMesh",
@@ -42,6 +43,7 @@ __all__ = [
     "ElasticityAssembler",
     "svk_second_pk",
     "svk_first_pk",
+    "svk_energy_density",
     "svk_uniaxial_stress",
     "svk_uniaxial_lateral_stretch",
     "svk_hydrostatic_stretch",
@@ -59,6 +61,7 @@ __all__ = [
     "solve_linear",
     "NewtonOptions",
     "newton_path",
+    "limit_load_factor",
     "solve_svk",
     "FEMResult",
 ]

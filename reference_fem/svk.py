@@ -26,7 +26,7 @@ from reference_fem.loads import boundary_conditions, vector_basis
 from reference_fem.materials import ElasticityAssembler
 from reference_fem.result import FEMResult, readout
 
-__all__ = ["NewtonOptions", "newton_path", "solve_svk"]
+__all__ = ["NewtonOptions", "newton_path", "limit_load_factor", "solve_svk"]
 
 
 @dataclass(frozen=True)
@@ -111,24 +111,24 @@ def newton_path(assembler, bc, load_factors, basis, options: NewtonOptions = New
     u = np.zeros(n)
     out = {k: [] for k in ("u", "f_int", "iterations", "seconds", "cutbacks", "stiffness",
                            "min_detF", "residual")}
-    s_done, c0 = 0.0, None
+    s_done, history = 0.0, []  # (load factor, path stiffness) of every converged sub-step
     for step, s_target in enumerate(load_factors, start=1):
         t0 = time.perf_counter()
         iters = cutbacks = 0
-        ds = s_target - s_done
+        ds0 = ds = s_target - s_done
         while s_done < s_target - 1e-14:
             s_new = min(s_done + ds, s_target)
             ok, u_new, k, info = _newton_step(assembler, bc, free, u, s_new, basis, options)
             iters += k
             if ok:
                 u, s_done = u_new, s_new
-                comp = info["stiffness"]
-                c0 = comp if c0 is None else c0
+                history.append((s_new, info["stiffness"]))
+                ds = min(2.0 * ds, ds0)
                 continue
             cutbacks += 1
             ds *= 0.5
             if cutbacks > options.max_cutbacks:
-                raise SolverError(_failure_message(step, s_new, info, out, c0))
+                raise SolverError(_failure_message(step, s_new, info, history))
         kin = assembler.kinematics(u)
         out["u"].append(u.copy())
         out["f_int"].append(assembler.internal_force(kin))
@@ -138,21 +138,40 @@ def newton_path(assembler, bc, load_factors, basis, options: NewtonOptions = New
         out["stiffness"].append(info["stiffness"])
         out["min_detF"].append(float(kin.detF.min()))
         out["residual"].append(info["residual"])
-    out["initial_stiffness"] = c0
+    out["initial_stiffness"] = history[0][1] if history else None
+    out["history"] = history
     return out
 
 
-def _failure_message(step, s, info, out, c0):
+def limit_load_factor(history) -> float:
+    """Load factor where the path stiffness k extrapolates to 0 (inf if it does not fall).
+
+    Near a limit point k ~ sqrt(s_lim - s), so k^2 is extrapolated linearly from the last two
+    converged sub-steps.
+    """
+    if len(history) < 2:
+        return np.inf
+    (s1, k1), (s2, k2) = history[-2], history[-1]
+    if k2 <= 0:
+        return s2
+    if k2 >= k1 or s2 <= s1:
+        return np.inf
+    return s2 + k2**2 * (s2 - s1) / (k1**2 - k2**2)
+
+
+def _failure_message(step, s, info, history):
     rel = info.get("residual", float("nan"))
     msg = (
         f"SVK Newton cannot go on at load step {step} (load factor {s:.6g}): relative residual "
         f"{rel:.3e} after cut-backs ({info.get('reason', 'no convergence')})"
     )
-    k = out["stiffness"][-1] if out["stiffness"] else None
-    if k is not None and c0 is not None and k / c0 < 0.1:
+    s_lim = limit_load_factor(history)
+    ratio = history[-1][1] / history[0][1] if history else 1.0
+    if ratio < 0.1 or s >= s_lim - 1e-3 * s_lim:
         msg += (
-            f"; limit point: the load-path stiffness fell to {k / c0:.3g} of its initial "
-            "value (SVK softens in compression; use displacement control or a smaller load)"
+            f"; limit point near load factor {s_lim:.4g}: the load-path stiffness fell to "
+            f"{ratio:.3g} of its initial value (SVK softens in compression, FEM_NOTES §2; "
+            "use displacement control or a smaller load)"
         )
     return msg
 
