@@ -41,6 +41,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from heatsim import heat_kernels
 from heatsim.errors import MeshError, MeshQualityWarning, ParameterError
 
 __all__ = [
@@ -58,10 +59,14 @@ __all__ = [
 
 ANISOTROPY_FORMS = ("isotropic", "conservative", "literal")
 WEIGHT_RULES = ("cotan", "clamped")
+BACKENDS = ("numba", "numpy")
 #: Smallest allowed k_min / k_max (MODEL_SPEC §6 "Very small k").
 MIN_CONDUCTIVITY_RATIO = 1e-6
 #: Relative spread below which a per-node k counts as uniform for ``"isotropic"``.
 _UNIFORM_RTOL = 1e-12
+#: A weight counts as negative below ``-_NEGATIVE_RTOL * mean |w|`` (a right angle gives
+#: cot = O(1e-16) of either sign; those are rounding, not obtuse triangles).
+_NEGATIVE_RTOL = 1e-10
 
 
 def is_grid(mesh) -> bool:
@@ -150,14 +155,21 @@ class OperatorAssembler:
     conductivity : float, ``(n,)`` or on grids ``(n, 2)`` (W/K)
     anisotropy : "isotropic" | "conservative" | "literal"
     weights : "cotan" (signed cotangent weights) | "clamped" (``max(w, 0)``, triangle nets)
+    backend : "numba" (fused one-pass kernels of ``heatsim.heat_kernels``, default) | "numpy"
+        (the mesh's own ``edge_weights``/``control_areas``/``spacings`` and ``np.bincount``;
+        the reference the kernels are tested against)
 
     ``assemble(P)`` returns ``(data, area, omega)``: the CSR values of ``K`` in the fixed
     pattern ``(indptr, indices)``, the control areas ``(n,)`` and the coupling weights.
     """
 
-    def __init__(self, mesh, conductivity=1.0, anisotropy="isotropic", weights="cotan"):
+    def __init__(self, mesh, conductivity=1.0, anisotropy="isotropic", weights="cotan",
+                 backend="numba"):
         if weights not in WEIGHT_RULES:
             raise ParameterError(f"weights: expected one of {WEIGHT_RULES}, got {weights!r}")
+        if backend not in BACKENDS:
+            raise ParameterError(f"backend: expected one of {BACKENDS}, got {backend!r}")
+        self.backend = backend if heat_kernels.HAVE_NUMBA else "numpy"
         self.mesh = mesh
         self.grid = is_grid(mesh)
         self.n = n = int(mesh.n_nodes)
@@ -186,6 +198,13 @@ class OperatorAssembler:
         off_slot = np.searchsorted(keys, r * n + c)
         self._slots = np.concatenate((off_slot, self.diag_slot[r]))
         self._factors = np.concatenate((-f_off, f_diag))
+        if self.grid:
+            self._nbrs = np.ascontiguousarray(np.stack(
+                [np.asarray(a, dtype=np.int64)
+                 for a in (mesh.u_minus, mesh.u_plus, mesh.v_minus, mesh.v_plus)]))
+        else:
+            self._faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
+            self._face_edges = np.ascontiguousarray(mesh.face_edges, dtype=np.int64)
 
     # -- geometry --------------------------------------------------------------------------
     def geometry(self, P=None):
@@ -193,6 +212,14 @@ class OperatorAssembler:
         mesh = self.mesh
         if P is None:
             P = mesh.points
+        if self.backend == "numba":
+            P = np.ascontiguousarray(P, dtype=np.float64)
+            if self.grid:
+                return heat_kernels.grid_geometry(P, self._nbrs, self._spacing_idx,
+                                                  self._perp_idx)
+            w, area = heat_kernels.tri_geometry(P, self._faces, self._face_edges,
+                                                self.rows.size // 2, self.weights == "clamped")
+            return np.concatenate((w, w)), area
         if self.grid:
             S = np.stack(mesh.spacings(P))  # (4, n): dU-, dU+, dV-, dV+ (nan = missing)
             S0 = np.nan_to_num(S, nan=0.0)
@@ -210,6 +237,8 @@ class OperatorAssembler:
     def assemble(self, P=None):
         """Return ``(data (nnz,), area (n,), omega (n_c,))`` of K on the points P."""
         omega, area = self.geometry(P)
+        if self.backend == "numba":
+            return heat_kernels.fill_values(self._slots, self._factors, omega, self.nnz), area, omega
         data = np.bincount(self._slots, weights=self._factors * np.concatenate((omega, omega)),
                            minlength=self.nnz)
         return data, area, omega
@@ -248,12 +277,12 @@ class OperatorAssembler:
         ki, kj = self.k[e[:, 0], d], self.k[e[:, 1], d]
         return 2.0 * ki * kj / (ki + kj)
 
-    def check_weights(self, omega, where="heat operator"):
+    def check_weights(self, omega, where="heat operator", stacklevel=3):
         """Warn (MeshQualityWarning) on negative cotangent weights, naming count and worst edge."""
         if self.grid or self.weights == "clamped" or omega.size == 0:
             return 0
         w = omega[: omega.size // 2]
-        neg = np.flatnonzero(w < 0.0)
+        neg = np.flatnonzero(w < -_NEGATIVE_RTOL * np.abs(w).mean())
         if neg.size:
             worst = neg[np.argmin(w[neg])]
             i, j = np.asarray(self.mesh.edges)[worst]
@@ -262,7 +291,7 @@ class OperatorAssembler:
                 f"worst edge {worst} ({i}, {j}) w = {w[worst]:.4g}. The maximum principle is "
                 "lost (MODEL_SPEC §5, §6); use weights='clamped' or mesh.delaunay_flipped()",
                 MeshQualityWarning,
-                stacklevel=3,
+                stacklevel=stacklevel,
             )
         return int(neg.size)
 
@@ -301,7 +330,8 @@ class HeatOperator:
         return -(self.K @ np.asarray(T, dtype=np.float64)) / self.area
 
 
-def heat_operator(mesh, P=None, conductivity=1.0, anisotropy="isotropic", weights="cotan"):
+def heat_operator(mesh, P=None, conductivity=1.0, anisotropy="isotropic", weights="cotan",
+                  backend="numba"):
     """Assemble the heat operator (Eq. 9/10 on grid nets, Eq. 11/12 on triangle nets).
 
     Parameters
@@ -311,12 +341,13 @@ def heat_operator(mesh, P=None, conductivity=1.0, anisotropy="isotropic", weight
     conductivity : float, ``(n,)``, or ``(n, 2)`` = (k_u, k_v) on grid nets (W/K)
     anisotropy : "isotropic" (uniform k) | "conservative" (harmonic edge k, F5) | "literal"
     weights : "cotan" | "clamped"; negative cotangent weights give a MeshQualityWarning
+    backend : "numba" | "numpy" (reference path), see OperatorAssembler
 
     Returns
     -------
     HeatOperator
     """
-    asm = OperatorAssembler(mesh, conductivity, anisotropy, weights)
+    asm = OperatorAssembler(mesh, conductivity, anisotropy, weights, backend)
     data, area, omega = asm.assemble(P)
     check_areas(area)
     n_neg = asm.check_weights(omega)
@@ -327,7 +358,7 @@ def heat_operator(mesh, P=None, conductivity=1.0, anisotropy="isotropic", weight
 
 
 def explicit_heat_bound(mesh, P=None, conductivity=1.0, capacity=1.0, anisotropy="isotropic",
-                        weights="cotan", nodes=None) -> float:
+                        weights="cotan", nodes=None, backend="numba") -> float:
     """Largest stable forward-Euler heat step (s), MODEL_SPEC §5, *without* the safety factor.
 
     Triangle net: ``min_i a A_i / sum_j k_ij w_ij``; grid net (Eq. 9 as printed):
@@ -335,7 +366,7 @@ def explicit_heat_bound(mesh, P=None, conductivity=1.0, capacity=1.0, anisotropy
     form: ``k_i`` in place of ``k_ij``. ``nodes`` restricts the minimum (e.g. to free nodes).
     The caller applies theta = 0.9.
     """
-    asm = OperatorAssembler(mesh, conductivity, anisotropy, weights)
+    asm = OperatorAssembler(mesh, conductivity, anisotropy, weights, backend)
     data, area, omega = asm.assemble(P)
     cap = _capacity(capacity, asm.n)
     b = asm.node_bounds(data, omega, cap * area)

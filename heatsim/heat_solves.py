@@ -25,6 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+from heatsim import heat_kernels
 from heatsim.conduction import (
     OperatorAssembler,
     _capacity,
@@ -69,6 +70,7 @@ class HeatSolve:
     geometry : "current" (re-assemble on P) | "rest"
     weights : "cotan" | "clamped"
     refresh_tol : re-assembly threshold as a fraction of the mean edge length
+    backend : "numba" (compiled kernels, default) | "numpy" (reference paths)
     """
 
     kind = "base"
@@ -76,7 +78,7 @@ class HeatSolve:
     _extra_options: tuple = ()
 
     def __init__(self, mesh, conductivity, capacity, supports, T0=0.0, anisotropy="conservative",
-                 geometry="current", weights="cotan", refresh_tol=None):
+                 geometry="current", weights="cotan", refresh_tol=None, backend="numba"):
         if geometry not in ("current", "rest"):
             raise ParameterError(f"geometry: expected 'current' or 'rest', got {geometry!r}")
         T0 = float(T0)
@@ -95,13 +97,15 @@ class HeatSolve:
         self.geometry = geometry
         self.refresh_tol = tol
         self.anisotropy = anisotropy
-        self._asm = asm = OperatorAssembler(mesh, conductivity, anisotropy, weights)
+        self._asm = asm = OperatorAssembler(mesh, conductivity, anisotropy, weights, backend)
+        self.backend = asm.backend
         self.n = asm.n
         self._cap = _capacity(capacity, asm.n)
         rest = np.ascontiguousarray(mesh.points, dtype=np.float64)
         data, area, omega = asm.assemble(rest)
         check_areas(area)
-        self._warned = asm.check_weights(omega, where=f"{self.kind} heat solve") > 0
+        self._warned = asm.check_weights(omega, where=f"{self.kind} heat solve",
+                                         stacklevel=5) > 0
         self._K = asm.matrix(data)
         self.partition = dirichlet_partition(self._K, supports)
         self._free = self.partition.free
@@ -128,15 +132,19 @@ class HeatSolve:
         P = np.asarray(P, dtype=np.float64)
         if P.shape != self._P_ref.shape:
             raise ParameterError(f"P: expected shape {self._P_ref.shape}, got {P.shape}")
-        d = P - self._P_ref
-        disp2 = float(np.einsum("ij,ij->i", d, d).max())
+        if self.backend == "numba":
+            disp2 = heat_kernels.max_disp2(np.ascontiguousarray(P), self._P_ref)
+        else:
+            d = P - self._P_ref
+            disp2 = float(np.einsum("ij,ij->i", d, d).max())
         if not disp2 > (self.refresh_tol * self._lbar) ** 2:
             return False
         data, area, omega = self._asm.assemble(P)
         if not area.min() > 0.0:
             check_areas(area)
         if not self._warned and omega.size and omega.min() < 0.0:
-            self._warned = self._asm.check_weights(omega, where=f"{self.kind} heat solve") > 0
+            self._warned = self._asm.check_weights(omega, where=f"{self.kind} heat solve",
+                                                   stacklevel=4) > 0
         self._set_values(data, area, omega)
         self._P_ref = P.copy()
         self._version += 1
@@ -347,9 +355,14 @@ class ExplicitHeatSolve(HeatSolve):
         Q = self._source(q)
         g = (h * self._free_f) / self._C
         K = self._K
-        theta = self._theta.copy()
-        for _ in range(n_sub):
-            theta += g * (Q - K @ theta)
+        if self.backend == "numba":
+            theta = heat_kernels.explicit_substeps(K.indptr, K.indices, K.data, g,
+                                                   Q,
+                                                   self._theta, n_sub)
+        else:
+            theta = self._theta.copy()
+            for _ in range(n_sub):
+                theta += g * (Q - K @ theta)
         self._theta = theta
         self.stats["substeps"] += n_sub
         self.stats["steps"] += 1
@@ -369,11 +382,9 @@ class RelaxationHeatSolve(HeatSolve):
     kind = "relaxation"
     default_refresh_tol = 0.0
 
-    def __init__(self, *args, sweeps=1, method="jacobi", omega=1.0, backend="numba", **kw):
+    def __init__(self, *args, sweeps=1, method="jacobi", omega=1.0, **kw):
         if method not in RELAXATION_METHODS:
             raise ParameterError(f"method: expected one of {RELAXATION_METHODS}, got {method!r}")
-        if backend not in ("numba", "numpy"):
-            raise ParameterError(f"backend: expected 'numba' or 'numpy', got {backend!r}")
         if int(sweeps) != sweeps or sweeps < 1:
             raise ParameterError(f"sweeps: expected an integer >= 1, got {sweeps!r}")
         omega = float(omega)
@@ -382,7 +393,7 @@ class RelaxationHeatSolve(HeatSolve):
             raise ParameterError(f"omega: expected 0 < omega {'<=' if hi == 1 else '<'} {hi} "
                                  f"for {method}, got {omega!r}")
         super().__init__(*args, **kw)
-        self.sweeps, self.method, self.omega, self.backend = int(sweeps), method, omega, backend
+        self.sweeps, self.method, self.omega = int(sweeps), method, omega
         self._sub_version = -1
 
     def _system(self):
@@ -430,12 +441,12 @@ HEAT_SOLVE_KINDS = {
     "relaxation": RelaxationHeatSolve,
 }
 
-_COMMON_OPTIONS = ("weights", "refresh_tol")
+_COMMON_OPTIONS = ("weights", "refresh_tol", "backend")
 _KIND_OPTIONS = {
     "steady": (),
     "implicit": (),
     "explicit": ("safety", "on_large_dt"),
-    "relaxation": ("sweeps", "method", "omega", "backend"),
+    "relaxation": ("sweeps", "method", "omega"),
 }
 
 
@@ -453,9 +464,9 @@ def make_heat_solve(kind, mesh, conductivity, capacity, supports, T0=0.0,
     T0 : boundary temperature; 0 required for ``anisotropy="literal"``
     anisotropy : "isotropic" | "conservative" | "literal"
     geometry : "current" | "rest"
-    kind_options : ``weights`` ("cotan" | "clamped"), ``refresh_tol`` (all kinds);
-        explicit: ``safety``, ``on_large_dt``; relaxation: ``sweeps``, ``method``, ``omega``,
-        ``backend``.
+    kind_options : ``weights`` ("cotan" | "clamped"), ``refresh_tol``, ``backend``
+        ("numba" | "numpy") (all kinds); explicit: ``safety``, ``on_large_dt``;
+        relaxation: ``sweeps``, ``method``, ``omega``.
 
     Returns
     -------
