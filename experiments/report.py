@@ -1,0 +1,114 @@
+"""``heatsim reproduce``: run every shipped sweep and scene, draw the figures, write REPORT.md.
+
+:func:`write_report` builds results/REPORT.md from the results tables only (one section per
+results directory: status counts and the main metrics); its content is meant to be refined.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from experiments.store import atomic_write_text
+
+__all__ = ["write_report", "reproduce", "REPORT_METRICS"]
+
+#: metrics shown in the report tables, when present
+REPORT_METRICS = ("metric.hca.contact_displacement", "metric.hca.peak_force",
+                  "metric.hca.nonlinearity", "metric.fem_linear.disp_rms",
+                  "metric.fem_linear.curve_l2", "metric.fem_linear.stiffness_ratio",
+                  "metric.fem_svk.disp_rms", "metric.fem_svk.curve_l2",
+                  "metric.fem_svk.stiffness_ratio", "time.per_step")
+
+
+def _markdown_table(df: pd.DataFrame) -> str:
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for _, r in df.iterrows():
+        cells = []
+        for c in cols:
+            v = r[c]
+            cells.append(f"{v:.4g}" if isinstance(v, float) else str(v))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_report(results_dir: str | os.PathLike = "results", path=None,
+                 figures_note: str = "") -> Path:
+    """Write ``results_dir/REPORT.md`` (or ``path``) from every ``*/runs.csv`` found."""
+    root = Path(results_dir)
+    path = Path(path) if path else root / "REPORT.md"
+    parts = ["# Results report", "",
+             f"Generated {_dt.datetime.now(_dt.timezone.utc).isoformat(timespec='seconds')} "
+             f"from `{root}` by `experiments.report.write_report`.", ""]
+    if figures_note:
+        parts += [figures_note, ""]
+    for runs_csv in sorted(root.glob("*/runs.csv")):
+        name = runs_csv.parent.name
+        if name == "golden":
+            continue
+        runs = pd.read_csv(runs_csv)
+        parts += [f"## {name}", ""]
+        if not len(runs):
+            parts += ["(no runs)", ""]
+            continue
+        counts = runs["status"].value_counts().to_dict()
+        parts.append(", ".join(f"{k}: {v}" for k, v in sorted(counts.items())) + "")
+        parts.append("")
+        given = [c for c in runs.columns if c.startswith("given.")]
+        show = ["run_id"] + given + ["status"] + [m for m in REPORT_METRICS if m in runs]
+        tab = runs[show].copy()
+        tab.columns = [c.replace("metric.", "").replace("given.", "") for c in tab.columns]
+        parts += [_markdown_table(tab), ""]
+        failed = runs[runs["status"] != "ok"]
+        for _, r in failed.iterrows():
+            parts.append(f"- {r['run_id']} {r['status']}: {str(r['message'])[:300]}")
+        if len(failed):
+            parts.append("")
+    root.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, "\n".join(parts) + "\n")
+    return path
+
+
+def reproduce(quick: bool = False, workers: int = 1, dask=None, out="results",
+              progress: bool = True) -> int:
+    """Run every shipped sweep (then every shipped scene on its own), draw, report."""
+    from experiments.build import preflight
+    from experiments.cli import SHIPPED_SCENES, SHIPPED_SWEEPS
+    from experiments.driver import run_sweep, summary_table
+    from experiments.scene import load_scene
+    from experiments.sweep import Sweep, file_hash, load_sweep
+
+    out = Path(out)
+    sweeps = [load_sweep(p, quick=quick) for p in sorted(SHIPPED_SWEEPS.glob("*.toml"))]
+    singles = []
+    for p in sorted(SHIPPED_SCENES.glob("*.toml")):
+        sc = load_scene(p, quick=quick)
+        singles.append(Sweep(sc.name, (sc,), {}, str(p), str(p), file_hash(p), quick))
+    names = [s.name for s in sweeps]
+    singles = [s for s in singles if s.name not in names]  # a sweep of that name wins
+    for sw in sweeps + singles:  # validate everything before running anything
+        for sc in sw.scenes:
+            preflight(sc)
+    for sw in sweeps + singles:
+        runs = run_sweep(sw, out / sw.name, workers=workers, dask=dask, progress=progress)
+        print(f"== {sw.name}\n{summary_table(runs, sw.axes)}")
+    note = ""
+    try:
+        from paper_figures import draw_all
+    except ImportError:
+        draw_all = None
+    if draw_all is None:
+        note = "Figures are missing: `paper_figures.draw_all` is not available."
+        print(f"heatsim: {note}", file=sys.stderr)
+    else:
+        fig_dir = Path(__file__).resolve().parent.parent / "paper_figures" / "out"
+        draw_all(str(out), str(fig_dir))
+        note = f"Figures drawn into `{fig_dir}`."
+    report = write_report(out, figures_note=note)
+    print(f"report: {report}")
+    return 0

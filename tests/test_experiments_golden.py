@@ -1,0 +1,96 @@
+"""Golden regression check: passes unchanged, fails on a perturbed model, a missing
+reference file, column or quantity."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from experiments.golden import GOLDEN_DIR, check_golden, load_cases, update_golden
+
+CASE = "A_fig5_ramp_grid"  # a fast case (grid net, no FEM)
+
+
+@pytest.fixture
+def gdir(tmp_path) -> Path:
+    """A copy of results/golden with one case, its scene path made absolute."""
+    d = tmp_path / "golden"
+    d.mkdir()
+    case = next(c for c in load_cases(GOLDEN_DIR) if c.name == CASE)
+    (d / "cases.toml").write_text(f'[[case]]\nname = "{CASE}"\nscene = "{case.scene}"\n')
+    shutil.copy(GOLDEN_DIR / f"{CASE}.csv", d / f"{CASE}.csv")
+    return d
+
+
+def test_every_case_has_a_reference_file_with_tolerances():
+    cases = load_cases(GOLDEN_DIR)
+    assert len(cases) >= 8
+    for c in cases:
+        ref = pd.read_csv(GOLDEN_DIR / f"{c.name}.csv")
+        assert list(ref.columns) == ["quantity", "value", "atol", "rtol"]
+        assert (ref["atol"] >= 0).all() and (ref["rtol"] >= 0).all()
+        assert (ref.loc[ref["quantity"] == "status", "value"] == "ok").all()
+
+
+def test_golden_cases_cover_closures_heat_solves_nets_and_fem():
+    text = (GOLDEN_DIR / "cases.toml").read_text()
+    for word in ['"L"', '"T"', '"E"', '"W"', "saturation", '"explicit"', '"implicit"',
+                 '"relaxation"', '"grid"', '"triangle"', '"literal"']:
+        assert word in text, word
+    names = {c.name for c in load_cases(GOLDEN_DIR)}
+    fem = [pd.read_csv(GOLDEN_DIR / f"{n}.csv")["quantity"] for n in names]
+    assert any(q.str.startswith("metric.fem_svk").any() for q in fem)
+    assert any(q.str.startswith("metric.fem_linear").any() for q in fem)
+
+
+def test_check_passes_on_the_unchanged_model(gdir):
+    rep = check_golden(gdir)
+    assert rep.passed, rep.text()
+    assert len(rep.deviations) >= 20
+
+
+def test_check_fails_on_a_perturbed_model(gdir, monkeypatch):
+    import heatsim.model
+
+    orig = heatsim.model.punch_stiffness
+    monkeypatch.setattr(heatsim.model, "punch_stiffness", lambda *a: 1.001 * orig(*a))
+    rep = check_golden(gdir)
+    assert not rep.passed
+    worst = max(rep.deviations, key=lambda d: d.ratio)
+    assert worst.ratio > 10
+    assert "worst deviations" in rep.text() and "FAILED" in rep.text()
+
+
+def test_check_fails_on_a_missing_reference_file(gdir):
+    (gdir / f"{CASE}.csv").unlink()
+    rep = check_golden(gdir)
+    assert not rep.passed and "missing" in rep.text()
+
+
+def test_check_fails_on_a_missing_column_or_quantity(gdir):
+    path = gdir / f"{CASE}.csv"
+    ref = pd.read_csv(path, dtype=str, keep_default_na=False)
+    ref.drop(columns=["rtol"]).to_csv(path, index=False)
+    rep = check_golden(gdir)
+    assert not rep.passed and "rtol" in rep.text()
+    ref[ref["quantity"] != "metric.hca.n_steps"].to_csv(path, index=False)
+    rep = check_golden(gdir)
+    assert not rep.passed and "metric.hca.n_steps" in rep.text()
+
+
+def test_update_rewrites_values_and_keeps_tolerances(gdir):
+    path = gdir / f"{CASE}.csv"
+    ref = pd.read_csv(path, dtype=str, keep_default_na=False)
+    i = ref.index[ref["quantity"] == "metric.hca.contact_displacement"][0]
+    ref.loc[i, "value"] = "1.0"
+    ref.loc[i, "rtol"] = "0.5"
+    ref.to_csv(path, index=False)
+    assert not check_golden(gdir).passed
+    update_golden(gdir)
+    new = pd.read_csv(path)
+    row = new[new["quantity"] == "metric.hca.contact_displacement"].iloc[0]
+    assert row["rtol"] == 0.5 and abs(float(row["value"]) - 1.0) > 0.1
+    assert check_golden(gdir).passed
