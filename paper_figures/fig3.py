@@ -1,10 +1,12 @@
 """Fig. 3: the isotropic superquadric (400 mass points, conductivity 0.4, damping 10),
 undeformed, in several views under a compressive force, and under a tensile force.
 
-Reads ``results/fig3/``: one ok run of ``geometry.shape = superquadric`` per
-``load.direction`` (compressive, tensile), and its ``fields/<run_id>.npz`` (rest_points,
-points, faces, temperature, contact). The surface is coloured by the final temperature
-(mean of each face's nodes), on one colour scale shared by all deformed panels.
+Reads ``results/fig3/`` (or ``results/fig3_compressive/`` and ``results/fig3_tensile/``,
+or any set whose scene name starts with ``fig3``): one ok run of ``geometry.shape =
+superquadric`` per ``load.direction`` (compressive, tensile), and its
+``fields/<run_id>.npz`` (rest_points, points, faces, temperature, contact). The surface
+is coloured by the final temperature (mean of each face's nodes), on one colour scale
+shared by all deformed panels.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from paper_figures.io import Needs
 __all__ = ["FIGURES", "draw", "COMPRESSIVE_VIEWS", "TENSILE_VIEWS"]
 
 NAME = "fig3"
+VERB = {"compressive": "compressed", "tensile": "stretched"}
 #: (elev, azim) of the views of the compressed body, Fig. 3(b)-(e)
 COMPRESSIVE_VIEWS = ((25, -60), (25, 30), (2, -90), (75, -60))
 #: views of the stretched body, Fig. 3(f), (g)
@@ -31,13 +34,13 @@ FIGURES = {NAME: (
 
 def draw(results_dir="results", out_dir="paper_figures/out") -> list:
     needs = Needs(NAME, results_dir)
-    rs = needs.find_set(["fig3"], "isotropic superquadric", curves=False,
-                        geometry__shape="superquadric")
     keys = ("rest_points", "points", "faces", "temperature", "contact")
     data = {}
     for direction in ("compressive", "tensile"):
-        row = needs.run(rs, f"Fig. 3 {direction}", geometry__shape="superquadric",
-                        load__direction=direction)
+        crit = {"geometry__shape": "superquadric", "load__direction": direction}
+        rs = needs.find_set(["fig3", f"fig3_{direction}"], f"Fig. 3 {direction}",
+                            curves=False, prefix="fig3", **crit)
+        row = needs.run(rs, f"Fig. 3 {direction}", **crit)
         f = needs.fields(rs, row, keys)
         if f is not None:
             data[direction] = (row, f)
@@ -62,12 +65,12 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
                                                                  for v in TENSILE_VIEWS]
     slots = [(0, 1), (0, 2), (0, 3), (1, 0), (1, 1), (1, 2)]
     sm = None
-    for letter, (direction, view), (r, c) in zip("bcdefg", panels, slots):
+    for letter, (direction, view), (r, c) in zip("bcdefg", panels, slots, strict=True):
         _, f = data[direction]
         P = style.displayed(f["rest_points"], f["points"], factor)
         ax = fig.add_subplot(grid[r, c], projection="3d")
         sm = style.draw_surface(ax, P, f["faces"], f["temperature"], norm=norm, view=view,
-                                title=f"({letter}) {'compressed' if direction == 'compressive' else 'stretched'}"
+                                title=f"({letter}) {VERB[direction]}"
                                 f"\nelev {view[0]}°, azim {view[1]}°")
         style.mark_contact(ax, P[f["contact"]], -1 if direction == "compressive" else 1,
                            arrow)

@@ -60,7 +60,8 @@ def _to_paper(c: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
 
 def draw(results_dir="results", out_dir="paper_figures/out") -> list:
     needs = Needs(NAME, results_dir)
-    rs = needs.find_set(["fig5"], "damping ramp runs", model__damping=lambda c: c.notna())
+    rs = needs.find_set(["fig5"], "damping ramp runs", prefix="fig5",
+                        model__damping=lambda c: c.notna())
     ramp = qs = pd.DataFrame()
     if rs is not None:
         ramp, qs = split_quasi_static(needs.runs(rs, "any ok run"))

@@ -258,12 +258,14 @@ class Needs:
         return rs
 
     def find_set(self, candidates: Iterable[str], what: str = "", curves: bool = True,
-                 status="ok", **criteria) -> ResultSet | None:
+                 status="ok", prefix: str | None = None, **criteria) -> ResultSet | None:
         """The first of ``results/<candidate>/`` holding a run matching ``criteria``.
 
         When no candidate holds one, every other ``results/*/runs.csv`` (except golden) is
-        scanned, so a figure still finds its runs under another sweep name. When nothing
-        matches, the missing item names the first candidate's files.
+        scanned, so a figure still finds its runs under another sweep name; with ``prefix``
+        a scanned set counts only if its directory name or the matching runs' scene
+        ``name`` starts with ``prefix`` (so a validation scene is never taken for a paper
+        figure). When nothing matches, the missing item names the first candidate's files.
         """
         candidates = list(candidates)
         seen = set()
@@ -279,14 +281,27 @@ class Needs:
             if not rs.exists or (curves and not rs.curves_path.is_file()):
                 continue
             try:
-                hit = len(select_runs(rs.runs, status=status, **criteria)) > 0
+                sel = select_runs(rs.runs, status=status, **criteria)
             except (pd.errors.ParserError, pd.errors.EmptyDataError):
                 continue
-            if hit:
+            if prefix and not d.name.startswith(prefix) and "name" in sel.columns:
+                sel = sel[sel["name"].astype(str).str.startswith(prefix)]
+            elif prefix and not d.name.startswith(prefix):
+                sel = sel.iloc[0:0]
+            if len(sel):
                 return self.result_set(d.name, curves=curves)
-        first = self.result_set(candidates[0], curves=curves)
-        if first is not None:
-            self.runs(first, what, status=status, **criteria)  # records the missing run
+        existing = [c for c in candidates if (self.results_dir / c / "runs.csv").is_file()]
+        if existing:
+            self.runs(self.result_set(existing[0], curves=curves), what, status=status,
+                      **criteria)  # records the missing run
+        else:
+            tried = ", ".join(str(self.results_dir / c / "runs.csv") for c in candidates[1:])
+            scope = f" of a scene named '{prefix}*'" if prefix else ""
+            self.missing.append(
+                f"{self.results_dir / candidates[0] / 'runs.csv'} (no such file"
+                + (f"; nor {tried}" if tried else "")
+                + f"; no other {self.results_dir}/*/runs.csv has a run{scope} with "
+                f"{describe_criteria(status, **criteria)}){f' ({what})' if what else ''}")
         return None
 
     def runs(self, rs: ResultSet | None, what: str = "", required: bool = True,
@@ -297,8 +312,8 @@ class Needs:
         sel = select_runs(rs.runs, status=status, **criteria)
         if not len(sel) and required:
             label = f" ({what})" if what else ""
-            self.missing.append(f"{rs.runs_path}: no run with {describe_criteria(status, **criteria)}"
-                                f"{label}")
+            crit = describe_criteria(status, **criteria)
+            self.missing.append(f"{rs.runs_path}: no run with {crit}{label}")
         for _, row in sel.iterrows():
             self._use_run(rs, row)
         return sel
@@ -323,6 +338,9 @@ class Needs:
         absent = [k for k in keys if k not in d]
         if absent:
             self.missing.append(f"{path}: no array {', '.join(absent)}")
+            return None
+        if "faces" in keys and len(np.asarray(d["faces"]).reshape(-1, 3)) == 0:
+            self.missing.append(f"{path}: faces is empty (grid nets must be triangulated)")
             return None
         self._use(path)
         return d

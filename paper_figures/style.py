@@ -26,6 +26,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 __all__ = [
     "KGF",
     "CM",
+    "PNG_DPI",
     "ONE_COLUMN",
     "TWO_COLUMN",
     "RC",
@@ -52,6 +53,9 @@ __all__ = [
 KGF = 9.80665
 #: metres per centimetre; the paper's length axis
 CM = 0.01
+
+#: resolution of the PNG files (the PDF is vector)
+PNG_DPI = 200
 
 #: figure widths in inches (IEEE conference two-column layout)
 ONE_COLUMN = 3.5
@@ -128,21 +132,21 @@ def face_values(faces: np.ndarray, nodal: np.ndarray) -> np.ndarray:
     return np.asarray(nodal, dtype=float)[np.asarray(faces)].mean(axis=1)
 
 
-def set_equal_aspect(ax, points: np.ndarray, pad: float = 0.02) -> None:
+def set_equal_aspect(ax, points: np.ndarray, pad: float = 0.02, zoom: float = 1.25) -> None:
     """Equal scale on x, y, z (``set_box_aspect`` with the data extents)."""
     lo, hi = points.min(axis=0), points.max(axis=0)
     span = np.maximum(hi - lo, 1e-12)
     mid = 0.5 * (lo + hi)
     big = span.max()
     span = np.maximum(span, 0.05 * big)  # a flat plane still gets a visible z box
-    for setter, m, s in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid, span):
+    for setter, m, s in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid, span, strict=True):
         setter(m - 0.5 * s * (1 + pad), m + 0.5 * s * (1 + pad))
-    ax.set_box_aspect(tuple(span))
+    ax.set_box_aspect(tuple(span), zoom=zoom)
 
 
 def draw_surface(ax, points, faces, values=None, cmap=TEMPERATURE_CMAP, norm=None,
                  highlight=None, highlight_colour=LOW_K_COLOUR, view=(25, -60),
-                 title=None, edge=True):
+                 title=None, edge=True, zoom=1.25):
     """Draw a triangle surface on a 3-D axes with per-face colours.
 
     Parameters
@@ -157,6 +161,8 @@ def draw_surface(ax, points, faces, values=None, cmap=TEMPERATURE_CMAP, norm=Non
     highlight : (m,) bool, optional
         Faces drawn in ``highlight_colour`` whatever their value (Fig. 4 low-k regions).
     view : (elev, azim) in degrees, for ``view_init``.
+    zoom : float
+        ``set_box_aspect`` zoom (3-D axes leave a wide margin by default).
 
     Returns the ScalarMappable for a colour bar (None when ``values`` is None).
     """
@@ -186,7 +192,7 @@ def draw_surface(ax, points, faces, values=None, cmap=TEMPERATURE_CMAP, norm=Non
     coll = Poly3DCollection(tris, facecolors=fc, edgecolors=(0, 0, 0, 0.25) if edge else fc,
                             linewidths=0.15)
     ax.add_collection3d(coll)
-    set_equal_aspect(ax, points)
+    set_equal_aspect(ax, points, zoom=zoom)
     ax.view_init(*view)
     ax.set_axis_off()
     if title:
@@ -248,7 +254,7 @@ def save(fig, out_dir, name: str, provenance: dict, caption: str = "") -> list[P
     out.mkdir(parents=True, exist_ok=True)
     m = _meta_text(provenance)
     png, pdf, side = out / f"{name}.png", out / f"{name}.pdf", out / f"{name}.json"
-    fig.savefig(png, dpi=200, metadata={
+    fig.savefig(png, dpi=PNG_DPI, metadata={
         "Title": name, "Description": caption, "Software": "paper_figures (heatsim)",
         "Source": m["files"], "Comment": f"scenes: {m['scenes']}; runs: {m['runs']}"})
     fig.savefig(pdf, metadata={

@@ -1,0 +1,110 @@
+"""Validation: maps of the HCA displacement error against FEM on the deformed surface, one
+column per closure, one row per FEM reference (linear, SVK).
+
+Reads the closure-comparison result set found by :func:`paper_figures.profiles.closure_runs`
+and its ``fields/<run_id>.npz`` (rest_points, points, faces, contact,
+fem_linear_displacement and/or fem_svk_displacement). The error at a node is
+|u_HCA - u_FEM| / |u_FEM(contact)|, in percent (the scale of the runner's
+``metric.fem_*.disp_rms``); a face gets the mean of its nodes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib import colors as mcolors
+
+from paper_figures import style
+from paper_figures.io import Needs
+from paper_figures.profiles import FEM_KEYS, _closure_of, closure_runs, load_direction
+
+__all__ = ["FIGURES", "relative_error", "draw"]
+
+NAME = "error_maps"
+VIEW = (25, -60)
+FIGURES = {NAME: (
+    "Error of each HCA closure against the FEM references, drawn on the deformed HCA "
+    "surface: |u_HCA - u_FEM| at each node as a percentage of the FEM contact "
+    "displacement (top row: linear FEM, bottom row: SVK FEM). One colour scale for all "
+    "panels; the arrow is the applied force.")}
+
+
+def relative_error(u_model: np.ndarray, u_ref: np.ndarray, contact: int) -> np.ndarray:
+    """|u_model - u_ref| / |u_ref(contact)| per node, in percent, ``(n,)``.
+
+    The scale is the reference's contact displacement, as in the runner's
+    ``metric.fem_*.disp_rms`` (falls back to max |u_ref| when that is zero).
+    """
+    norms = np.linalg.norm(u_ref, axis=1)
+    scale = float(norms[contact]) if norms[contact] > 0 else float(np.max(norms))
+    err = np.linalg.norm(u_model - u_ref, axis=1)
+    return 100.0 * err / scale if scale > 0 else np.full(len(err), np.nan)
+
+
+def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
+    needs = Needs(NAME, results_dir)
+    rs, runs = closure_runs(needs, "closure comparison with FEM fields")
+    keys = ("rest_points", "points", "faces", "contact")
+    data = []
+    order = {c: i for i, c in enumerate(style.CLOSURE_STYLE)}
+    if len(runs):
+        runs = runs.iloc[np.argsort([order.get(_closure_of(r), 99) for _, r in runs.iterrows()],
+                                    kind="stable")]
+    for _, row in runs.iterrows():
+        f = needs.fields(rs, row, keys)
+        if f is not None:
+            data.append((row, f))
+    needs.check()
+
+    models = [m for m, k in FEM_KEYS.items() if any(k in f for _, f in data)]
+    fem = {m: next(f[FEM_KEYS[m]] for _, f in data if FEM_KEYS[m] in f) for m in models}
+    errs = {}
+    for j, (_, f) in enumerate(data):
+        u = f["points"] - f["rest_points"]
+        for m in models:
+            errs[(j, m)] = relative_error(u, fem[m], f["contact"])
+    allv = np.concatenate([style.face_values(data[j][1]["faces"], e)
+                           for (j, _), e in errs.items()])
+    norm = mcolors.Normalize(0.0, float(np.nanpercentile(allv, 99)) or 1.0, clip=True)
+    factor = min(style.magnification(f["rest_points"], f["points"]) for _, f in data)
+
+    n = len(data)
+    fig = style.figure(style.TWO_COLUMN, 1.45 * len(models) + 0.55)
+    grid = fig.add_gridspec(len(models), n + 1, width_ratios=[1] * n + [0.06],
+                            wspace=0.02, hspace=0.08, left=0.05, right=0.92, top=0.86,
+                            bottom=0.03)
+    sm = None
+    for j, (row, f) in enumerate(data):
+        P = style.displayed(f["rest_points"], f["points"], factor)
+        size = float(np.max(np.ptp(f["rest_points"], axis=0))) / style.CM
+        for i, m in enumerate(models):
+            ax = fig.add_subplot(grid[i, j], projection="3d")
+            cl = _closure_of(row)
+            title = None
+            if i == 0:
+                title = style.CLOSURE_STYLE.get(cl, {"label": cl})["label"]
+            sm = style.draw_surface(ax, P, f["faces"], errs[(j, m)], cmap=style.ERROR_CMAP,
+                                    norm=norm, view=VIEW, title=title)
+            rms = float(np.sqrt(np.nanmean(errs[(j, m)] ** 2)))
+            ax.text2D(0.5, 0.02, f"rms {rms:.3g} %", transform=ax.transAxes, ha="center",
+                      fontsize=6)
+            style.mark_contact(ax, P[f["contact"]], int(load_direction(row)[2]), 0.2 * size)
+    for i, m in enumerate(models):
+        y = 0.86 - (i + 0.5) * (0.86 - 0.03) / len(models)
+        fig.text(0.02, y, style.MODEL_STYLE[m]["label"], rotation=90, va="center",
+                 ha="center", fontsize=8)
+    cb = fig.colorbar(sm, cax=fig.add_subplot(grid[:, n]))
+    cb.set_label("|u_HCA - u_FEM| / |u_FEM(contact)| (%)")
+    note = "HCA surface drawn deformed" + (f", displacements x {factor:g}" if factor != 1
+                                           else "")
+    fig.suptitle(f"Displacement error against FEM ({note})", fontsize=8, y=0.98)
+    prov = needs.provenance(displacement_factor=factor, fem_models=models,
+                            closures=[_closure_of(r) for r, _ in data])
+    return style.save(fig, out_dir, NAME, prov, FIGURES[NAME])
+
+
+if __name__ == "__main__":
+    from paper_figures import main
+
+    raise SystemExit(main(only=["error_maps"]))

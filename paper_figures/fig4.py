@@ -1,0 +1,185 @@
+"""Fig. 4: anisotropic (inhomogeneous) plane and superquadric, low-conductivity regions red,
+in both anisotropy forms side by side (MODEL_SPEC §3 F5 predicts they differ).
+
+Reads ``results/fig4/`` (or ``results/fig4_plane/``, ``results/fig4_superquadric/``, or any
+set whose scene name starts with ``fig4``): for each ``model.anisotropy`` in (literal,
+conservative) one ok run of ``geometry.shape = plane`` (under ``load.direction = tensile``
+when there is one, as in the paper; else the stored direction, labelled) and one of
+``geometry.shape = superquadric``; their ``fields/<run_id>.npz`` (rest_points, points,
+faces, temperature, conductivity, contact). A face is "low conductivity" when the mean k of
+its nodes is below the geometric mean of the smallest and largest k.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib import colors as mcolors
+from matplotlib.patches import Patch
+
+from paper_figures import style
+from paper_figures.io import Needs
+
+__all__ = ["FIGURES", "FORMS", "draw", "low_conductivity"]
+
+NAME = "fig4"
+FORMS = ("literal", "conservative")
+FORM_LABEL = {"literal": "literal  $\\nabla^2(kT)$", "conservative":
+              "conservative  $\\nabla\\cdot(k\\nabla T)$"}
+#: k contrast (max / min) below which no region is drawn red
+MIN_CONTRAST = 1.5
+PLANE_VIEWS = ((30, -60), (3, -90))
+SUPERQUADRIC_VIEWS = ((25, -60), (3, -90))
+FIGURES = {NAME: (
+    "Fig. 4 redrawn: inhomogeneous conductivity, low-conductivity regions in red as in the "
+    "paper. Left: the plane (undeformed, then two views under a tensile force at the "
+    "centre); right: the superquadric (undeformed, two views deformed). Top row: the "
+    "literal anisotropic form (Eq. 10/12, laplacian of kT); second row: the conservative "
+    "form div(k grad T). Bottom: displacement magnitude against distance from the contact, "
+    "low-k nodes red; MODEL_SPEC F5 predicts the low-k region is shielded only in the "
+    "conservative form at steady state.")}
+
+
+def low_conductivity(conductivity: np.ndarray) -> np.ndarray:
+    """Nodes of low conductivity: k below sqrt(k_min k_max) when k varies enough, ``(n,)``."""
+    k = np.asarray(conductivity, dtype=float)
+    kmin, kmax = float(np.min(k)), float(np.max(k))
+    if kmin <= 0 or kmax / kmin < MIN_CONTRAST:
+        return np.zeros(len(k), dtype=bool)
+    return k < np.sqrt(kmin * kmax)
+
+
+def _low_faces(faces, conductivity) -> np.ndarray:
+    k = np.asarray(conductivity, dtype=float)
+    kmin, kmax = float(np.min(k)), float(np.max(k))
+    if kmin <= 0 or kmax / kmin < MIN_CONTRAST:
+        return np.zeros(len(faces), dtype=bool)
+    return style.face_values(faces, k) < np.sqrt(kmin * kmax)
+
+
+def _has(needs: Needs, candidates, **criteria) -> bool:
+    """Whether some fig4 result set has a run matching ``criteria`` (nothing recorded)."""
+    probe = Needs(needs.figure, needs.results_dir)
+    return probe.find_set(candidates, curves=False, prefix="fig4", **criteria) is not None
+
+
+def _norm(fields: list[dict]) -> mcolors.Normalize:
+    """Temperature scale of one object: 2-98 percentile of its faces outside low-k regions
+    (the literal form's T ~ 1/k inside them would swamp the scale)."""
+    vals = []
+    for f in fields:
+        fv = style.face_values(f["faces"], f["temperature"])
+        keep = ~_low_faces(f["faces"], f["conductivity"])
+        vals.append(fv[keep] if keep.any() else fv)
+    v = np.concatenate(vals)
+    lo, hi = np.percentile(v, [2, 98])
+    if hi <= lo:
+        hi = lo + 1.0
+    return mcolors.Normalize(float(lo), float(hi), clip=True)
+
+
+def draw(results_dir="results", out_dir="paper_figures/out") -> list:
+    needs = Needs(NAME, results_dir)
+    keys = ("rest_points", "points", "faces", "temperature", "conductivity", "contact")
+    data = {}
+    for obj in ("plane", "superquadric"):
+        for form in FORMS:
+            crit = {"geometry__shape": obj, "model__anisotropy": form}
+            what = f"Fig. 4 {obj}, {form}"
+            if obj == "plane":  # the paper loads the plane in tension; take that if stored
+                rs = needs.find_set(["fig4", "fig4_plane"], what, curves=False, prefix="fig4",
+                                    load__direction="tensile", **crit) if _has(
+                    needs, ["fig4", "fig4_plane"], load__direction="tensile", **crit) else None
+                if rs is not None:
+                    crit["load__direction"] = "tensile"
+            if obj != "plane" or rs is None:
+                rs = needs.find_set(["fig4", f"fig4_{obj}"], what, curves=False,
+                                    prefix="fig4", **crit)
+            row = needs.run(rs, what, **crit)
+            data[(obj, form)] = (row, needs.fields(rs, row, keys))
+    needs.check()
+
+    objects = {"plane": PLANE_VIEWS, "superquadric": SUPERQUADRIC_VIEWS}
+    factor = {o: min(style.magnification(data[(o, f)][1]["rest_points"],
+                                         data[(o, f)][1]["points"]) for f in FORMS)
+              for o in objects}
+    norms = {o: _norm([data[(o, f)][1] for f in FORMS]) for o in objects}
+
+    fig = style.figure(style.TWO_COLUMN, 5.6)
+    y_top, y_mid = 0.93, 0.43
+    top = fig.add_gridspec(2, 6, wspace=0.0, hspace=0.05, left=0.04, right=0.99, top=y_top,
+                           bottom=y_mid)
+    letters = iter("abcdef")
+    sms = {}
+    for r, form in enumerate(FORMS):
+        for o_i, (obj, views) in enumerate(objects.items()):
+            row, f = data[(obj, form)]
+            low = _low_faces(f["faces"], f["conductivity"])
+            c0 = 3 * o_i
+            ax = fig.add_subplot(top[r, c0], projection="3d")
+            style.draw_surface(ax, f["rest_points"] / style.CM, f["faces"], None,
+                               highlight=low, view=views[0],
+                               title=f"({next(letters)}) {obj}" if r == 0 else None)
+            direction = -1 if str(row.get("load.direction", "compressive")) == "compressive" \
+                else 1
+            what = "stretched" if direction > 0 else "compressed"
+            size = float(np.max(np.ptp(f["rest_points"], axis=0))) / style.CM
+            for j, view in enumerate(views):
+                P = style.displayed(f["rest_points"], f["points"], factor[obj])
+                ax = fig.add_subplot(top[r, c0 + 1 + j], projection="3d")
+                title = None
+                if r == 0:
+                    title = f"({next(letters)}) {what}" + (", side" if j else "")
+                sms[obj] = style.draw_surface(ax, P, f["faces"], f["temperature"],
+                                              norm=norms[obj], highlight=low, view=view,
+                                              title=title)
+                style.mark_contact(ax, P[f["contact"]], direction, 0.2 * size)
+    for r, form in enumerate(FORMS):
+        y = y_top - (r + 0.5) * (y_top - y_mid) / 2
+        fig.text(0.012, y, FORM_LABEL[form], rotation=90, va="center", ha="center",
+                 fontsize=7)
+    bars = fig.add_gridspec(1, 6, wspace=0.3, left=0.04, right=0.99, top=y_mid - 0.005,
+                            bottom=y_mid - 0.025)
+    for o_i, obj in enumerate(objects):
+        cax = fig.add_subplot(bars[0, 3 * o_i + 1: 3 * o_i + 3])
+        cb = fig.colorbar(sms[obj], cax=cax, orientation="horizontal")
+        label = f"{obj}: temperature T (SI, N/m)"
+        if factor[obj] != 1:
+            label += f"; displacements drawn x {factor[obj]:g}"
+        cb.set_label(label, fontsize=7, labelpad=1)
+        cb.ax.tick_params(labelsize=6, pad=1)
+    bottom = fig.add_gridspec(1, 2, wspace=0.22, left=0.08, right=0.99, top=0.31,
+                              bottom=0.075)
+    # bottom row: |u| against distance from the contact, per form, low-k nodes red
+    for o_i, obj in enumerate(objects):
+        ax = fig.add_subplot(bottom[0, o_i])
+        for form, marker in zip(FORMS, ("o", "x"), strict=True):
+            _, f = data[(obj, form)]
+            X, P = f["rest_points"], f["points"]
+            d = np.linalg.norm(X - X[f["contact"]], axis=1) / style.CM
+            u = np.linalg.norm(P - X, axis=1) / style.CM
+            low = low_conductivity(f["conductivity"])
+            ax.scatter(d[~low], u[~low], s=6 if marker == "o" else 8, marker=marker,
+                       facecolors="none" if marker == "o" else "0.35",
+                       edgecolors="0.35" if marker == "o" else None, linewidths=0.5,
+                       label=f"{form}, normal k")
+            ax.scatter(d[low], u[low], s=6 if marker == "o" else 8, marker=marker,
+                       facecolors="none" if marker == "o" else style.LOW_K_COLOUR,
+                       edgecolors=style.LOW_K_COLOUR if marker == "o" else None,
+                       linewidths=0.5, label=f"{form}, low k")
+        ax.set_xlabel("distance from the contact (cm)")
+        ax.set_ylabel("|displacement| (cm)")
+        ax.set_title(f"({'gh'[o_i]}) {obj}: |u| by region", loc="left")
+        ax.set_xlim(left=0)
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.25, lw=0.5)
+        ax.legend(fontsize=6, loc="upper right", ncol=1, handletextpad=0.2)
+    fig.legend(handles=[Patch(facecolor=style.LOW_K_COLOUR, label="low conductivity")],
+               loc="upper right", bbox_to_anchor=(0.995, 0.998), fontsize=7)
+    prov = needs.provenance(displacement_factor=factor, forms=list(FORMS))
+    return style.save(fig, out_dir, NAME, prov, FIGURES[NAME])
+
+
+if __name__ == "__main__":
+    from paper_figures import main
+
+    raise SystemExit(main(only=["fig4"]))
