@@ -267,8 +267,10 @@ class StabilityGuard:
                 step=step, node=node)
         return v2
 
-    def check_state(self, step, P, v2):
-        """Inverted faces and kinetic-energy growth (every guard_every steps)."""
+    def check_state(self, step, P, v2, dt=None):
+        """Inverted faces and kinetic-energy growth (every guard_every steps). Growth counts
+        only above the floor 1/2 sum m (1e-3 L_min/dt)^2 (a load change after a rest phase
+        multiplies a tiny energy by a large factor legitimately)."""
         if not np.all(np.isfinite(P)):
             node = int(np.flatnonzero(~np.isfinite(P).all(axis=1))[0])
             raise StabilityError(f"non-finite position at node {node}, step {step}",
@@ -284,7 +286,9 @@ class StabilityGuard:
         Ek = 0.5 * float(np.dot(self.masses, v2))
         prev = self._Ek_prev
         self._Ek_prev = Ek
-        if prev is not None and prev > 0 and Ek > self.energy_growth * prev:
+        floor = 0.0 if dt is None else 0.5 * float(self.masses.sum()) * (1e-3 * self.L_min
+                                                                           / dt) ** 2
+        if prev is not None and prev > 0 and Ek > floor and Ek > self.energy_growth * prev:
             node = int(np.argmax(self.masses * v2))
             raise StabilityError(
                 f"kinetic energy grew by {Ek / prev:.3g}x between guard checks at step {step} "

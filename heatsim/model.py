@@ -421,7 +421,7 @@ class HeatAnalogyModel:
                     step = self.n_steps
                     v2 = self.guard.check_motion(step, self.V, h, self._v2, self._imax)
                     if step % o.guard_every == 0:
-                        self.guard.check_state(step, self.P, v2)
+                        self.guard.check_state(step, self.P, v2, h)
                     if hold:
                         drift.add(float(np.sqrt(v2[mf]).sum()) / max(n_free, 1))
                     if step % record_every == 0:

@@ -107,7 +107,7 @@ class Trajectory:
 
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        with meshio.xdmf.TimeSeriesWriter(str(path)) as w:
+        with meshio.xdmf.TimeSeriesWriter(str(path), data_format="XML") as w:
             w.write_points_cells(self.rest_points, [("triangle", np.asarray(self.faces))])
             for t in sorted(self.positions):
                 data = {"displacement": self.positions[t] - self.rest_points}
