@@ -1,0 +1,159 @@
+"""The fused whole-step kernel (heatsim.kernels) against HeatAnalogyModel.step, both backends.
+
+Each case runs the same steps through ``model.step`` (the reference) and through
+``FusedStepper`` (numba and numpy twins) and requires the displacements, velocities and
+temperatures to agree within 1e-12 relative (max-norm, relative to the reference's max).
+"""
+
+import warnings
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from heatsim.errors import MeshQualityWarning, ParameterError
+from heatsim.kernels import FusedStepper, inverted_face
+from heatsim.model import HeatAnalogyModel
+from heatsim.parameters import ModelOptions, ModelParameters
+from heatsim.shapes import plane_grid, superquadric_trimesh, support_bottom, top_node
+
+RTOL = 1e-12
+F = np.array([0.0, 0.0, -2e-3])
+
+
+def _rel(a, b):
+    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
+
+
+@pytest.fixture(scope="module")
+def sq():
+    mesh = superquadric_trimesh(n_u=16, n_v=12)
+    return mesh, support_bottom(mesh), top_node(mesh)
+
+
+def _pair(mesh, sup, c, params=None, **opts):
+    params = params or ModelParameters()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MeshQualityWarning)
+        ref = HeatAnalogyModel(mesh, sup, c, params, ModelOptions(**opts))
+        new = HeatAnalogyModel(mesh, sup, c, params, ModelOptions(**opts))
+    return ref, new
+
+
+def _dt(model):
+    if model.heat_kind == "explicit":
+        return 2.5 * model.heat.explicit_bound()  # three heat sub-steps per step
+    return 2e-3
+
+
+def _compare(ref, new):
+    assert_allclose(0.0, _rel(new.P - new.X, ref.P - ref.X), atol=RTOL)
+    assert_allclose(0.0, _rel(new.V, ref.V), atol=RTOL)
+    assert_allclose(0.0, _rel(new.T - new.params.T0, ref.T - ref.params.T0), atol=RTOL)
+    assert_allclose(0.0, _rel(new.g, ref.g), atol=RTOL)
+
+
+CASES = [
+    dict(closure="A", heat="relaxation"),
+    dict(closure="L", heat="relaxation"),
+    dict(closure="A", heat="relaxation", heat_options=dict(method="gauss_seidel", sweeps=2,
+                                                           omega=1.3)),
+    dict(closure="A", heat="relaxation", heat_options=dict(sweeps=3)),
+    dict(closure="A", heat="explicit"),
+    dict(closure="L", heat="explicit"),
+    dict(closure="A", heat="steady"),
+    dict(closure="L", heat="steady"),
+    dict(closure="A", heat="relaxation", integrator="symplectic_euler"),
+]
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+@pytest.mark.parametrize("opts", CASES, ids=lambda o: "-".join(str(v) for v in o.values()))
+def test_fused_matches_model_step(sq, opts, backend):
+    mesh, sup, c = sq
+    opts = dict(opts)
+    ho = dict(opts.pop("heat_options", {}))
+    # small: the run crosses several re-assemblies (explicit: every step, its default 0)
+    ho.setdefault("refresh_tol", 0.0 if opts["heat"] == "explicit" else 2e-4)
+    ref, new = _pair(mesh, sup, c, heat_options=ho, **opts)
+    fs = FusedStepper(new, backend=backend)
+    dt = _dt(ref)
+    for _ in range(40):
+        ref.step(F, dt=dt)
+    fs.advance(F, dt, n_steps=15)
+    fs.advance(F, dt, n_steps=25)
+    assert new.n_steps == ref.n_steps == 40
+    assert new.heat.stats["assemblies"] == ref.heat.stats["assemblies"] > 1
+    assert np.abs(ref.P - ref.X).max() > 0
+    _compare(ref, new)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_fused_literal_anisotropy_and_T0(sq, backend):
+    """Literal lap(kT) with per-node k (T0 = 0), and conservative with T0 != 0."""
+    mesh, sup, c = sq
+    k = 0.2 + 0.4 * (mesh.points[:, 0] > 0)
+    for anis, T0 in (("literal", 0.0), ("conservative", 5.0)):
+        params = ModelParameters(conductivity=k, T0=T0)
+        ref, new = _pair(mesh, sup, c, params, closure="A", heat="relaxation",
+                         anisotropy=anis, heat_options=dict(refresh_tol=0.01))
+        fs = FusedStepper(new, backend=backend)
+        for _ in range(30):
+            ref.step(F, dt=2e-3)
+        fs.advance(F, 2e-3, n_steps=30)
+        _compare(ref, new)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_fused_displacement_control_matches_probe_step(sq, backend):
+    """Kinematic contact (model.step(probe=...)): same state and the same reaction force."""
+    mesh, sup, c = sq
+    ref, new = _pair(mesh, sup, c, closure="A", heat="relaxation",
+                     heat_options=dict(refresh_tol=0.01))
+    fs = FusedStepper(new, backend=backend)
+    dt = 1e-3
+    X_c = mesh.points[c]
+    for k in range(30):
+        probe = X_c + np.array([0.0, 0.0, -1e-5 * (k + 1)])
+        r_ref = ref.step(probe=probe, dt=dt)
+        u = probe - X_c
+        r_new = fs.advance(new.K_H * u, dt, target=probe,
+                           target_velocity=(probe - new.P[c]) / dt)
+    assert_allclose(r_new, r_ref, rtol=RTOL, atol=RTOL * np.abs(r_ref).max())
+    _compare(ref, new)
+
+
+def test_fused_grid_mesh():
+    """A rectangular net (Eq. 9) through the same kernel."""
+    mesh = plane_grid(n_x=9, n_y=9)
+    sup = mesh.boundary_nodes
+    c = mesh.nearest_node([0.0, 0.0, 0.0])
+    ref, new = _pair(mesh, sup, c, closure="A", heat="relaxation")
+    fs = FusedStepper(new)
+    for _ in range(20):
+        ref.step(F, dt=2e-3)
+    fs.advance(F, 2e-3, n_steps=20)
+    _compare(ref, new)
+
+
+def test_unsupported_configuration_is_named(sq):
+    mesh, sup, c = sq
+    _, m = _pair(mesh, sup, c, closure="T")
+    assert "closure" in FusedStepper.unsupported(m)
+    with pytest.raises(ParameterError, match="closure 'T'"):
+        FusedStepper(m)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_inverted_face_kernel(sq, backend):
+    mesh, _, _ = sq
+    f = np.ascontiguousarray(mesh.faces, dtype=np.int64)
+    P = mesh.points.copy()
+    n0 = np.cross(P[f[:, 1]] - P[f[:, 0]], P[f[:, 2]] - P[f[:, 0]])
+    assert inverted_face(P, f, n0, backend) == -1
+    # push one node through the opposite side of the body: its faces flip
+    node = int(f[7, 0])
+    P[node] = -1.5 * P[node]
+    got = inverted_face(P, f, n0, backend)
+    ref = inverted_face(P, f, n0, "numpy")
+    assert got == ref >= 0
