@@ -20,6 +20,7 @@ __all__ = ["main", "build_parser", "REPO_ROOT", "SHIPPED_SWEEPS", "SHIPPED_SCENE
 REPO_ROOT = Path(__file__).resolve().parent.parent
 SHIPPED_SCENES = REPO_ROOT / "experiments" / "scenes"
 SHIPPED_SWEEPS = REPO_ROOT / "experiments" / "sweeps"
+REPORT_FIG_DIR = REPO_ROOT / "paper_figures" / "out"
 
 
 class _BadInput(Exception):
@@ -160,9 +161,15 @@ def _cmd_figures(args) -> int:
         print("heatsim: figures are missing: paper_figures.draw_all is not available",
               file=sys.stderr)
         return 1
-    out = args.out or str(REPO_ROOT / "paper_figures" / "out")
-    draw_all(args.results, out)
-    print(f"figures in {out}")
+    out = args.out or str(REPORT_FIG_DIR)
+    drawn = draw_all(args.results, out, strict=False)
+    for files in drawn.values():
+        for f in files:
+            print(f"wrote {f}")
+    missing = getattr(drawn, "missing", None)
+    if missing is not None:
+        print(f"heatsim: some figures are missing results:\n{missing}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -115,7 +115,6 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
     t0 = time.perf_counter()
     try:
         tasks = [(s.run_id, (run_fn, s.to_dict())) for s in todo]
-        by_id = {s.run_id: s for s in todo}
         for rid, res in ex.map_unordered(execute_run, tasks):
             if isinstance(res, WorkerLost):
                 counts["lost"] += 1
@@ -123,9 +122,6 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
                       file=sys.stderr)
                 continue
             curves = pd.DataFrame(res["curves"])
-            given = by_id[rid].given
-            for k in sweep.axes:  # the swept values as written (scene units), for legends
-                res["row"][f"given.{k}"] = given.get(k)
             store.write_record(rid, res["row"], curves, res["fields"])
             status = res["row"].get("status", "ok")
             counts[status] = counts.get(status, 0) + 1
@@ -144,24 +140,48 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
     return runs
 
 
+def _scene_units(row, key: str):
+    """A runs.csv (SI) value of ``key`` in the units the scene was written in."""
+    from experiments.schema import SCHEMA
+    from experiments.units import unit_factor
+
+    v = row[key]
+    fld = SCHEMA.get(key)
+    if fld is None or not isinstance(v, (int, float)) or isinstance(v, bool):
+        return v
+    dim = fld.dim
+    if dim in ("load", "load_rate"):
+        force = row.get("load.control", "force") == "force"
+        dim = {"load": "force" if force else "length",
+               "load_rate": "force_rate" if force else "length_rate"}[dim]
+    if dim == "none":
+        return v
+    return v / unit_factor(dim, row.get("units.length", "m"), row.get("units.force", "N"))
+
+
 def summary_table(runs: pd.DataFrame, axes: dict | None = None, max_rows: int = 40) -> str:
     """A compact text table: run id, swept parameters, status and the main metrics."""
     if runs is None or not len(runs):
         return "(no runs)"
-    cols = ["run_id"] + [k if f"given.{k}" not in runs.columns else f"given.{k}"
-                         for k in (axes or {}) if k in runs.columns] + ["status"]
+    axes = [k for k in (axes or {}) if k in runs.columns]
+    cols = ["run_id"] + axes + ["status"]
     preferred = ["metric.hca.contact_displacement", "metric.hca.peak_force",
                  "metric.fem_linear.disp_rms", "metric.fem_svk.disp_rms",
                  "metric.fem_linear.stiffness_ratio", "metric.hca.n_steps", "time.total"]
     cols += [c for c in preferred if c in runs.columns]
     tab = runs[cols].head(max_rows).copy()
-    tab.columns = [c.replace("metric.", "").replace("time.", "t_").replace("given.", "")
-                   for c in tab.columns]
+    for k in axes:  # swept values back in the scene's units (runs.csv is SI)
+        tab[k] = [_scene_units(r, k) for _, r in runs.head(max_rows).iterrows()]
+    tab.columns = [c.replace("metric.", "").replace("time.", "t_") for c in tab.columns]
     with pd.option_context("display.width", 200, "display.max_columns", 20,
                            "display.float_format", lambda x: f"{x:.4g}"):
         text = tab.to_string(index=False)
     counts = runs["status"].value_counts().to_dict()
     text += "\n" + ", ".join(f"{k}: {v}" for k, v in sorted(counts.items()))
+    for c in sorted(c for c in runs.columns if c.startswith("status.")):
+        n_bad = int((runs[c] == "failed").sum())
+        if n_bad:
+            text += f"; {c[7:]} failed: {n_bad}"
     if len(runs) > max_rows:
         text += f" (first {max_rows} of {len(runs)} rows shown)"
     return text

@@ -70,6 +70,8 @@ def quantities(row: dict, curves: pd.DataFrame) -> dict:
     """The compared numbers of one run: status, metric.* and sampled curves."""
     q: dict = {"status": row.get("status", "ok")}
     for k in sorted(row):
+        if k.startswith("status."):
+            q[k] = str(row[k])
         if k.startswith("metric."):
             v = row[k]
             q[k] = float(v) if v is not None else float("nan")
@@ -88,8 +90,8 @@ def quantities(row: dict, curves: pd.DataFrame) -> dict:
 
 def default_tolerance(quantity: str) -> tuple[float, float]:
     """(atol, rtol) for a new quantity: exact for counts and flags, else rtol 1e-6."""
-    exact = ("n_steps", "newton_iterations", "equilibrium", "drifting", "n_nodes", "status")
-    if quantity.endswith(exact):
+    exact = ("n_steps", "newton_iterations", "equilibrium", "drifting", "n_nodes")
+    if quantity.endswith(exact) or quantity.startswith("status"):
         return 0.0, 0.0
     if "displacement" in quantity:
         return 1e-12, 1e-6  # m

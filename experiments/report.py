@@ -15,7 +15,7 @@ import pandas as pd
 
 from experiments.store import atomic_write_text
 
-__all__ = ["write_report", "reproduce", "REPORT_METRICS"]
+__all__ = ["write_report", "reproduce", "draw_figures", "REPORT_METRICS"]
 
 #: metrics shown in the report tables, when present
 REPORT_METRICS = ("metric.hca.contact_displacement", "metric.hca.peak_force",
@@ -59,10 +59,9 @@ def write_report(results_dir: str | os.PathLike = "results", path=None,
         counts = runs["status"].value_counts().to_dict()
         parts.append(", ".join(f"{k}: {v}" for k, v in sorted(counts.items())) + "")
         parts.append("")
-        given = [c for c in runs.columns if c.startswith("given.")]
-        show = ["run_id"] + given + ["status"] + [m for m in REPORT_METRICS if m in runs]
+        show = ["run_id", "status"] + [m for m in REPORT_METRICS if m in runs]
         tab = runs[show].copy()
-        tab.columns = [c.replace("metric.", "").replace("given.", "") for c in tab.columns]
+        tab.columns = [c.replace("metric.", "") for c in tab.columns]
         parts += [_markdown_table(tab), ""]
         failed = runs[runs["status"] != "ok"]
         for _, r in failed.iterrows():
@@ -72,6 +71,29 @@ def write_report(results_dir: str | os.PathLike = "results", path=None,
     root.mkdir(parents=True, exist_ok=True)
     atomic_write_text(path, "\n".join(parts) + "\n")
     return path
+
+
+def draw_figures(results_dir, fig_dir=None) -> str:
+    """Draw what paper_figures can draw; return a Markdown note (figures, captions, misses)."""
+    try:
+        from paper_figures import draw_all, figure_index
+    except ImportError:
+        note = "Figures are missing: `paper_figures.draw_all` is not available."
+        print(f"heatsim: {note}", file=sys.stderr)
+        return note
+    fig_dir = Path(fig_dir) if fig_dir else (
+        Path(__file__).resolve().parent.parent / "paper_figures" / "out")
+    drawn = draw_all(str(results_dir), str(fig_dir), strict=False)
+    lines = [f"Figures drawn into `{fig_dir}`:", ""]
+    for name, png, caption in figure_index(fig_dir):
+        lines.append(f"- `{png.name}`: {caption}")
+    missing = getattr(drawn, "missing", None)
+    if missing is not None:
+        lines += ["", "Not drawn (missing results):", ""]
+        for fig, items in missing.missing.items():
+            lines += [f"- {fig}: {item}" for item in items]
+        print(f"heatsim: some figures are missing:\n{missing}", file=sys.stderr)
+    return "\n".join(lines)
 
 
 def reproduce(quick: bool = False, workers: int = 1, dask=None, out="results",
@@ -97,18 +119,7 @@ def reproduce(quick: bool = False, workers: int = 1, dask=None, out="results",
     for sw in sweeps + singles:
         runs = run_sweep(sw, out / sw.name, workers=workers, dask=dask, progress=progress)
         print(f"== {sw.name}\n{summary_table(runs, sw.axes)}")
-    note = ""
-    try:
-        from paper_figures import draw_all
-    except ImportError:
-        draw_all = None
-    if draw_all is None:
-        note = "Figures are missing: `paper_figures.draw_all` is not available."
-        print(f"heatsim: {note}", file=sys.stderr)
-    else:
-        fig_dir = Path(__file__).resolve().parent.parent / "paper_figures" / "out"
-        draw_all(str(out), str(fig_dir))
-        note = f"Figures drawn into `{fig_dir}`."
+    note = draw_figures(out, None if str(out) == "results" else out / "figures")
     report = write_report(out, figures_note=note)
     print(f"report: {report}")
     return 0

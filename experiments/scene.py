@@ -1,7 +1,8 @@
 """Scene files: read TOML, validate every key, resolve defaults and units to a frozen Scene.
 
-A scene is resolved in this order: file -> flattened dotted keys -> sweep overrides -> the
-``[quick]`` table and the generic quick coarsening (``quick=True``) -> the seed-units preset
+A scene is resolved in this order: file -> flattened dotted keys -> the scene's ``[quick]``
+table (``quick=True``) -> sweep overrides -> the generic quick caps :data:`QUICK_LIMITS`
+(``quick=True``) -> the seed-units preset
 -> shape-dependent defaults -> schema defaults -> type and range checks -> cross-key checks ->
 conversion to SI. Any error raises :class:`heatsim.errors.SceneError` naming the file, the key,
 the allowed range and the value; nothing is built or written before a scene validates.
@@ -170,16 +171,17 @@ def load_scene(spec: str | os.PathLike | Mapping, quick: bool = False,
         raise SceneError(f"{where}quick must be a table of scene keys, got {quick_table!r}")
     given = flatten(data, where)
     quick_given = flatten(quick_table, where + "[quick] ")
-    for k, v in (overrides or {}).items():
+    if quick:
+        given.update(quick_given)
+    for k, v in (overrides or {}).items():  # a sweep's settings beat the scene's [quick]
         if k not in SCHEMA:
             raise SceneError(unknown_key_message(k, where + "override: "))
         given[k] = v
-    if quick:
+    if quick:  # the hard caps of --quick apply last
         for k, bound in QUICK_LIMITS.items():
             cur = given.get(k, SCHEMA[k].default)
             if isinstance(cur, int) and not isinstance(cur, bool) and cur > bound:
                 given[k] = bound
-        given.update(quick_given)
     else:
         # validate the [quick] table even when not used: a bad scene is bad either way
         for k, v in quick_given.items():

@@ -3,7 +3,9 @@
 :func:`simulate_scene` builds the model (experiments.build), runs the load protocol, runs the
 linear and/or SVK references at the peak load, and returns a RunResult with
 
-- row: ``metric.hca.*`` (contact displacement at the peak, peak force, steps, dt, nonlinearity
+- row: ``status`` (of the HCA run: ok, unstable, failed), ``status.fem_<kind>`` (ok or
+  failed: a reference that cannot be solved, e.g. SVK past its limit point, is reported
+  there and in the message, and the HCA result is kept), ``metric.hca.*`` (contact displacement at the peak, peak force, steps, dt, nonlinearity
   index, equilibrium/drift flags), ``metric.fem_<kind>.*`` (field RMS/max error, curve L2
   error, stiffness ratio, nonlinearity, contact displacement, Newton iterations) and
   ``time.*`` (setup, solve, per_step, fem_<kind>) wall times;
@@ -146,12 +148,13 @@ def simulate_scene(scene: Scene) -> RunResult:
                 try:
                     res, _, u_ref = run_reference(scene, kind, mesh, contact)
                 except Exception as exc:  # the HCA result stays; the reference is reported
-                    status = "failed"
+                    row[f"status.{key}"] = "failed"
                     messages.append(f"{key}: {type(exc).__name__}: {exc}")
                     continue
                 finally:
                     caught.extend(caught_fem)
             row[f"time.{key}"] = time.perf_counter() - t2
+            row[f"status.{key}"] = "ok"
             fd, ff = np.asarray(res.displacement), np.asarray(res.force)
             rms, mx = M.field_errors(u_hca, u_ref, fd[-1])
             row.update({

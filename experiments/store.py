@@ -88,12 +88,13 @@ def order_columns(columns) -> list[str]:
     """run_id, name, parameters (dotted), status, message, metrics (metric.*), timings (time.*)."""
     cols = list(columns)
     head = [c for c in ("run_id", "name") if c in cols]
-    status = [c for c in ("status", "message") if c in cols]
+    status = ([c for c in ("status",) if c in cols]
+              + sorted(c for c in cols if c.startswith("status."))
+              + [c for c in ("message",) if c in cols])
     metrics = sorted(c for c in cols if c.startswith("metric."))
     timings = sorted(c for c in cols if c.startswith("time."))
-    given = sorted(c for c in cols if c.startswith("given."))
-    rest = sorted(c for c in cols if c not in head + status + metrics + timings + given)
-    return head + rest + given + status + metrics + timings
+    rest = sorted(c for c in cols if c not in head + status + metrics + timings)
+    return head + rest + status + metrics + timings
 
 
 def _cell(v):

@@ -11,7 +11,11 @@ A sweep file (TOML)::
     "model.damping" = [1, 2, 4, 5, 6, 7, 9, 10]
     "model.conductivity" = {start = 0.1, stop = 1.0, num = 4}   # linspace (log = true: geomspace)
     "geometry.level" = {start = 0, stop = 2, step = 1}           # inclusive arange
-    [quick]                             # replaces grid / set entries under --quick
+    [[variant]]                         # optional: each variant (a table of overrides)
+    "geometry.mesh" = "grid"            #   is crossed with the whole grid
+    [[extra]]                           # optional: single runs added to the grid's
+    "load.rate" = 0.005                 #   (with the [set] overrides)
+    [quick]                             # replaces grid / set / variant / extra under --quick
     grid = {"model.damping" = [1, 10]}
 
 Values are in the base scene's units. Every expanded scene is validated before anything runs;
@@ -36,7 +40,8 @@ from experiments.schema import SCHEMA, unknown_key_message
 
 __all__ = ["Sweep", "load_sweep", "expand_axis", "expand_grid", "file_hash"]
 
-_SWEEP_KEYS = ("name", "description", "scene", "mode", "set", "grid", "quick")
+_SWEEP_KEYS = ("name", "description", "scene", "mode", "set", "grid", "variant", "extra",
+               "quick")
 _RANGE_KEYS = {"start", "stop", "num", "step", "log"}
 
 
@@ -78,6 +83,13 @@ def _flatten_keys(table: Mapping, where: str, prefix: str = "") -> dict:
         else:
             raise SceneError(unknown_key_message(key, where))
     return out
+
+
+def _override_list(spec, where: str) -> list[dict]:
+    """A list of override tables (``[[variant]]``, ``[[extra]]``), flattened and checked."""
+    if not isinstance(spec, list) or not all(isinstance(t, Mapping) for t in spec):
+        raise SceneError(f"{where} must be a list of tables of scene keys, got {spec!r}")
+    return [_flatten_keys(t, f"{where}[{i}]: ") for i, t in enumerate(spec)]
 
 
 def expand_axis(key: str, spec, where: str = "") -> list:
@@ -163,19 +175,27 @@ def load_sweep(path: str | os.PathLike, quick: bool = False) -> Sweep:
         raise SceneError(f"{where}mode must be one of 'product', 'zip', got {mode!r}")
     fixed = _flatten_keys(data.get("set", {}), where + "set: ")
     grid = _flatten_keys(data.get("grid", {}), where + "grid: ")
+    variants = _override_list(data.get("variant", [{}]), where + "variant")
+    extra = _override_list(data.get("extra", []), where + "extra")
     qt = data.get("quick", {})
-    if not isinstance(qt, Mapping) or set(qt) - {"set", "grid"}:
-        raise SceneError(f"{where}quick may only hold 'set' and 'grid' tables, got {qt!r}")
+    if not isinstance(qt, Mapping) or set(qt) - {"set", "grid", "variant", "extra"}:
+        raise SceneError(f"{where}quick may only hold 'set', 'grid', 'variant' and 'extra', "
+                         f"got {qt!r}")
     q_fixed = _flatten_keys(qt.get("set", {}), where + "quick.set: ")
     q_grid = _flatten_keys(qt.get("grid", {}), where + "quick.grid: ")
+    q_variants = _override_list(qt.get("variant", [{}]), where + "quick.variant")
+    q_extra = _override_list(qt.get("extra", []), where + "quick.extra")
     if quick:
         fixed.update(q_fixed)
         grid.update(q_grid)
+        variants = q_variants if "variant" in qt else variants
+        extra = q_extra if "extra" in qt else extra
     axes = {k: expand_axis(k, v, where) for k, v in grid.items()}
     name = data.get("name", path.stem)
     scenes: list[Scene] = []
     seen: set[str] = set()
-    for point in expand_grid(axes, mode):
+    points = [{**var, **pt} for var in variants for pt in expand_grid(axes, mode)] + extra
+    for point in points:
         over = {**fixed, **point}
         label = ", ".join(f"{k}={v!r}" for k, v in point.items())
         try:

@@ -18,7 +18,10 @@ def test_fig5_scene_has_400_mass_points_and_seed_units():
     assert mesh.n_nodes == 400
     assert sc["model.mass"] / sc["model.damping"] == pytest.approx(0.1, rel=1e-12)
     sw = load_sweep(SHIPPED_SWEEPS / "fig5.toml")
-    assert [s.given["model.damping"] for s in sw.scenes] == [1, 2, 4, 5, 6, 7, 9, 10]
+    assert [s.given["model.damping"] for s in sw.scenes[:8]] == [1, 2, 4, 5, 6, 7, 9, 10]
+    qs = sw.scenes[8]  # the quasi-static run with both FEM references
+    assert qs["load.rate"] < 0.1 * sw.scenes[0]["load.rate"]
+    assert qs["references.models"] == ["linear", "svk"]
 
 
 def test_fig3_scene_is_the_papers_setting():
@@ -76,3 +79,35 @@ def test_failed_run_is_a_row_not_an_exception():
     assert out["row"]["status"] == "failed"
     assert "TimeStepError" in out["row"]["message"]
     assert out["row"]["run_id"] == sc.run_id
+
+
+@pytest.mark.slow
+def test_real_sweep_serial_pool_and_dask_are_identical(tmp_path):
+    """The Fig. 5 quick sweep with the real model: 1 worker, 2 workers and Dask agree."""
+    import pandas as pd
+
+    distributed = pytest.importorskip("distributed")
+    from experiments.driver import run_sweep
+
+    p = tmp_path / "sw.toml"
+    p.write_text(f'scene = "{SHIPPED_SCENES / "fig5.toml"}"\n[grid]\n'
+                 '"model.damping" = [1, 5, 10]\n')
+    sw = load_sweep(p, quick=True)
+    run_sweep(sw, tmp_path / "serial", progress=False)
+    run_sweep(sw, tmp_path / "pool", workers=2, progress=False)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  protocol="tcp", host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        run_sweep(sw, tmp_path / "dask", dask=cluster.scheduler_address, progress=False)
+
+    def tables(name):
+        runs = pd.read_csv(tmp_path / name / "runs.csv")
+        runs = runs[[c for c in runs.columns if not c.startswith("time.")]]
+        return runs, pd.read_csv(tmp_path / name / "curves.csv")
+
+    ref_runs, ref_curves = tables("serial")
+    assert len(ref_runs) == 3 and (ref_runs["status"] == "ok").all()
+    for name in ("pool", "dask"):
+        runs, curves = tables(name)
+        pd.testing.assert_frame_equal(runs, ref_runs)
+        pd.testing.assert_frame_equal(curves, ref_curves)
