@@ -2,6 +2,8 @@
 solutions with observed convergence rates, grid/triangle agreement, anisotropy forms, bad
 inputs and the numba/numpy backends."""
 
+import warnings
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -239,12 +241,14 @@ def test_negative_cotangent_weights_warn_and_clamp():
     with pytest.warns(MeshQualityWarning, match=f"{n_neg} edge"):
         op = heat_operator(m, None, 1.0)
     assert op.n_negative_weights == n_neg
-    opc = heat_operator(m, None, 1.0, weights="clamped")  # no warning (warnings are errors)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MeshQualityWarning)
+        opc = heat_operator(m, None, 1.0, weights="clamped")
+        flipped = heat_operator(m.delaunay_flipped(), None, 1.0)
     off = opc.K - sp.diags(opc.K.diagonal())
     assert off.max() <= 0.0
     assert opc.n_negative_weights == 0
-    flipped = m.delaunay_flipped()
-    assert heat_operator(flipped, None, 1.0).n_negative_weights == 0
+    assert flipped.n_negative_weights == 0
 
 
 def test_bad_inputs_raise_named_errors():
