@@ -210,6 +210,9 @@ _FIELDS = [
     # -- references -----------------------------------------------------------------------
     _f("references.models", "strs", [], "FEM references to run ([] = none).",
        choices=("linear", "svk"), spec="FEM_NOTES"),
+    _f("references.mass_spring", "bool", False, "Also run the surface mass-spring baseline "
+       "(heatsim closure M: edge springs k_s = model.spring_stiffness, no heat) on the same "
+       "mesh, supports and protocol; curve model 'mass_spring'.", spec="§4 E"),
     _f("references.order", "int", 1, "FEM element order (P1 or P2 tetrahedra).", lo=1, hi=2),
     _f("references.level", "int", 0, "FEM surface refinement level (1-to-4 splits; the HCA "
        "nodes stay the first nodes).", lo=0, hi=4),

@@ -139,6 +139,12 @@ def simulate_scene(scene: Scene) -> RunResult:
     curves = [pd.DataFrame({"model": "hca", "time": traj.times, "force": f,
                             "displacement": d})]
     fields = _fields(scene, model, traj, mesh, contact, supports, snap_times)
+    baseline = None
+    if scene["references.mass_spring"]:
+        baseline = _run_mass_spring(scene, model, mesh, supports, contact, protocol, t_cmp,
+                                    outs, row, caught)
+        if baseline is not None:
+            curves.append(baseline[0])
     if status != "failed":
         for kind in scene["references.models"]:
             key = f"fem_{kind}"
@@ -170,10 +176,50 @@ def simulate_scene(scene: Scene) -> RunResult:
             curves.append(pd.DataFrame({"model": key, "time": lf * t_cmp, "force": ff,
                                         "displacement": fd}))
             fields[f"{key}_displacement"] = np.asarray(u_ref)
+            if baseline is not None:
+                c_ms, u_ms = baseline
+                rms_ms, mx_ms = M.field_errors(u_ms, u_ref, fd[-1])
+                row.update({
+                    f"metric.mass_spring.{key}_disp_rms": rms_ms,
+                    f"metric.mass_spring.{key}_disp_max": mx_ms,
+                    f"metric.mass_spring.{key}_curve_l2": M.curve_l2_error(
+                        c_ms["displacement"], c_ms["force"], fd, ff),
+                })
     messages.append(_warning_text(caught))
     row["status"] = status
     row["message"] = "; ".join(m for m in messages if m)
     return RunResult(row, pd.concat(curves, ignore_index=True), fields)
+
+
+def _run_mass_spring(scene, model, mesh, supports, contact, protocol, t_cmp, outs, row,
+                     caught):
+    """The mass-spring baseline (heatsim closure M) on the same scene; (curve, u at t_cmp)."""
+    from heatsim.mass_spring import mass_spring_model
+
+    t0 = time.perf_counter()
+    try:
+        ms = mass_spring_model(mesh, supports, contact, model.params, model.options)
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            tr = ms.simulate(protocol, output_times=outs,
+                             record_every=scene["model.record_every"], on_instability="return")
+        caught.extend(w)
+    except Exception as exc:  # reported, the HCA result stays
+        row["status.mass_spring"] = "failed"
+        row["message.mass_spring"] = f"{type(exc).__name__}: {exc}"
+        return None
+    row["time.mass_spring"] = time.perf_counter() - t0
+    row["status.mass_spring"] = {"ok": "ok", "unstable": "unstable"}.get(tr.status, "failed")
+    f, d = np.asarray(tr.force), np.asarray(tr.displacement)
+    u = _positions_at(tr, t_cmp) - np.asarray(mesh.points)
+    row.update({
+        "metric.mass_spring.contact_displacement": float(u[contact] @ load_direction(scene)),
+        "metric.mass_spring.n_steps": int(tr.n_steps),
+        "metric.mass_spring.nonlinearity": M.nonlinearity_index(d, f),
+    })
+    curve = pd.DataFrame({"model": "mass_spring", "time": tr.times, "force": f,
+                          "displacement": d})
+    return curve, u
 
 
 def _positions_at(traj, t: float) -> np.ndarray:

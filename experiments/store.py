@@ -90,7 +90,8 @@ def order_columns(columns) -> list[str]:
     head = [c for c in ("run_id", "name") if c in cols]
     status = ([c for c in ("status",) if c in cols]
               + sorted(c for c in cols if c.startswith("status."))
-              + [c for c in ("message",) if c in cols])
+              + [c for c in ("message",) if c in cols]
+              + sorted(c for c in cols if c.startswith("message.")))
     metrics = sorted(c for c in cols if c.startswith("metric."))
     timings = sorted(c for c in cols if c.startswith("time."))
     rest = sorted(c for c in cols if c not in head + status + metrics + timings)
