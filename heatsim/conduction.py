@@ -39,10 +39,24 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from heatsim import heat_kernels
-from heatsim.errors import MeshError, MeshQualityWarning, ParameterError
+from heatsim.dirichlet import DirichletPartition, dirichlet_partition
+from heatsim.errors import MeshQualityWarning, ParameterError
+from heatsim.heat_inputs import (
+    ANISOTROPY_FORMS,
+    BACKENDS,
+    MIN_CONDUCTIVITY_RATIO,
+    WEIGHT_RULES,
+    check_areas,
+    check_capacity,
+    is_grid,
+    normalise_conductivity,
+)
+
+#: A weight counts as negative below ``-_NEGATIVE_RTOL * mean |w|`` (a right angle gives
+#: cot = O(1e-16) of either sign; those are rounding, not obtuse triangles).
+_NEGATIVE_RTOL = 1e-10
 
 __all__ = [
     "ANISOTROPY_FORMS",
@@ -56,70 +70,6 @@ __all__ = [
     "dirichlet_partition",
     "normalise_conductivity",
 ]
-
-ANISOTROPY_FORMS = ("isotropic", "conservative", "literal")
-WEIGHT_RULES = ("cotan", "clamped")
-BACKENDS = ("numba", "numpy")
-#: Smallest allowed k_min / k_max (MODEL_SPEC §6 "Very small k").
-MIN_CONDUCTIVITY_RATIO = 1e-6
-#: Relative spread below which a per-node k counts as uniform for ``"isotropic"``.
-_UNIFORM_RTOL = 1e-12
-#: A weight counts as negative below ``-_NEGATIVE_RTOL * mean |w|`` (a right angle gives
-#: cot = O(1e-16) of either sign; those are rounding, not obtuse triangles).
-_NEGATIVE_RTOL = 1e-10
-
-
-def is_grid(mesh) -> bool:
-    """True for a rectangular u-v net (``GridMesh``: has ``u_minus``), False for a triangle net."""
-    return hasattr(mesh, "u_minus")
-
-
-def normalise_conductivity(conductivity, n_nodes: int, anisotropy: str, grid: bool) -> np.ndarray:
-    """Validate k and return it as ``(n, n_dir)`` float64 (``n_dir`` = 2 on grids, else 1).
-
-    Accepts a scalar, ``(n,)`` per node, or on a grid ``(n, 2)`` = ``(k_u, k_v)`` per node (Eq. 1).
-    Raises ParameterError for a non-positive or non-finite k, for ``k_min < 1e-6 k_max``
-    (MODEL_SPEC §6), and for a non-uniform k with ``anisotropy="isotropic"``.
-    """
-    if anisotropy not in ANISOTROPY_FORMS:
-        raise ParameterError(
-            f"anisotropy: expected one of {ANISOTROPY_FORMS}, got {anisotropy!r}"
-        )
-    n_dir = 2 if grid else 1
-    k = np.asarray(conductivity, dtype=np.float64)
-    if k.ndim == 0:
-        k = np.full((n_nodes, n_dir), float(k))
-    elif k.ndim == 1 and k.shape[0] == n_nodes:
-        k = np.repeat(k[:, None], n_dir, axis=1)
-    elif k.ndim == 2 and k.shape == (n_nodes, 2) and grid:
-        k = k.copy()
-    else:
-        allowed = f"scalar or ({n_nodes},)" + (f" or ({n_nodes}, 2) = (k_u, k_v)" if grid else "")
-        raise ParameterError(f"conductivity: expected {allowed}, got shape {k.shape}")
-    flat = k.reshape(-1)
-    bad = np.flatnonzero(~np.isfinite(flat) | (flat <= 0.0))
-    if bad.size:
-        node = bad[0] // n_dir
-        raise ParameterError(
-            f"conductivity: must be finite and > 0; node {node} has {flat[bad[0]]!r}"
-        )
-    k_max = flat.max()
-    i_min = int(np.argmin(flat))
-    if flat[i_min] < MIN_CONDUCTIVITY_RATIO * k_max:
-        raise ParameterError(
-            f"conductivity: k_min >= {MIN_CONDUCTIVITY_RATIO:g} k_max required (MODEL_SPEC §6); "
-            f"node {i_min // n_dir} has k = {flat[i_min]:g}, k_max = {k_max:g}"
-        )
-    if anisotropy == "isotropic" and (k_max - flat[i_min]) > _UNIFORM_RTOL * k_max:
-        i_max = int(np.argmax(flat))
-        raise ParameterError(
-            "conductivity: anisotropy='isotropic' needs one uniform k; "
-            f"node {i_min // n_dir} has {flat[i_min]:g}, node {i_max // n_dir} has {k_max:g} "
-            "(use 'conservative' or 'literal')"
-        )
-    return k
-
-
 def _triangle_couplings(mesh):
     e = np.asarray(mesh.edges, dtype=np.int64)
     rows = np.concatenate((e[:, 0], e[:, 1]))
@@ -238,7 +188,8 @@ class OperatorAssembler:
         """Return ``(data (nnz,), area (n,), omega (n_c,))`` of K on the points P."""
         omega, area = self.geometry(P)
         if self.backend == "numba":
-            return heat_kernels.fill_values(self._slots, self._factors, omega, self.nnz), area, omega
+            data = heat_kernels.fill_values(self._slots, self._factors, omega, self.nnz)
+            return data, area, omega
         data = np.bincount(self._slots, weights=self._factors * np.concatenate((omega, omega)),
                            minlength=self.nnz)
         return data, area, omega
@@ -294,13 +245,6 @@ class OperatorAssembler:
                 stacklevel=stacklevel,
             )
         return int(neg.size)
-
-
-def check_areas(area):
-    """MeshError when a control area is not positive (MODEL_SPEC §6 "A_i <= 0")."""
-    bad = np.flatnonzero(~(area > 0.0))
-    if bad.size:
-        raise MeshError(f"control area of node {bad[0]} is {area[bad[0]]!r}; must be > 0")
 
 
 @dataclass(frozen=True)
@@ -368,71 +312,6 @@ def explicit_heat_bound(mesh, P=None, conductivity=1.0, capacity=1.0, anisotropy
     """
     asm = OperatorAssembler(mesh, conductivity, anisotropy, weights, backend)
     data, area, omega = asm.assemble(P)
-    cap = _capacity(capacity, asm.n)
+    cap = check_capacity(capacity, asm.n)
     b = asm.node_bounds(data, omega, cap * area)
     return float(b.min() if nodes is None else b[np.asarray(nodes, dtype=np.int64)].min())
-
-
-def _capacity(capacity, n):
-    a = np.asarray(capacity, dtype=np.float64)
-    if a.ndim == 0:
-        a = np.full(n, float(a))
-    if a.shape != (n,):
-        raise ParameterError(f"capacity: expected scalar or ({n},), got shape {a.shape}")
-    bad = np.flatnonzero(~np.isfinite(a) | (a <= 0.0))
-    if bad.size:
-        raise ParameterError(f"capacity: must be finite and > 0; node {bad[0]} has {a[bad[0]]!r}")
-    return a
-
-
-@dataclass(frozen=True)
-class DirichletPartition:
-    """Split of the nodes into supports B (T = T0, Eq. 3) and free nodes I (sorted int64)."""
-
-    n_nodes: int
-    supports: np.ndarray
-    free: np.ndarray
-    free_mask: np.ndarray
-
-
-def dirichlet_partition(K, supports) -> DirichletPartition:
-    """Validate the support set against the coupling graph of K (MODEL_SPEC §3 Eq. 3, §6).
-
-    Errors: empty supports or an index out of range (ParameterError, key ``supports``); an
-    isolated free node (MeshError naming it); a connected component (over couplings with
-    ``K_ij != 0``) without any support (ParameterError naming its smallest node and size).
-    """
-    n = K.shape[0]
-    s = np.asarray(supports)
-    if s.size == 0:
-        raise ParameterError(
-            "supports: empty; a Dirichlet set T = T0 is required (MODEL_SPEC §6: no steady "
-            "solution and the body drifts)"
-        )
-    if not np.issubdtype(s.dtype, np.integer):
-        raise ParameterError(f"supports: expected integer node ids, got dtype {s.dtype}")
-    s = np.unique(s.astype(np.int64).reshape(-1))
-    if s[0] < 0 or s[-1] >= n:
-        bad = s[0] if s[0] < 0 else s[-1]
-        raise ParameterError(f"supports: node {bad} out of range [0, {n})")
-    A = sp.csr_matrix(K, copy=True)
-    A.setdiag(0.0)
-    A.eliminate_zeros()
-    n_comp, labels = connected_components(A, directed=False)
-    has_support = np.bincount(labels[s], minlength=n_comp) > 0
-    if not has_support.all():
-        bad_nodes = np.flatnonzero(~has_support[labels])
-        node = int(bad_nodes[0])
-        size = int(np.count_nonzero(labels == labels[node]))
-        if size == 1:
-            raise MeshError(
-                f"node {node} is isolated (no coupling with k w != 0) and not a support; "
-                "its temperature is undetermined (MODEL_SPEC §6)"
-            )
-        raise ParameterError(
-            f"supports: the connected component of node {node} ({size} nodes) holds no "
-            "Dirichlet node; the steady heat problem is singular (MODEL_SPEC §6)"
-        )
-    mask = np.ones(n, dtype=bool)
-    mask[s] = False
-    return DirichletPartition(n_nodes=n, supports=s, free=np.flatnonzero(mask), free_mask=mask)

@@ -41,7 +41,8 @@ def _tensor_trimesh(grid):
     i, j = np.meshgrid(np.arange(n_u - 1), np.arange(n_v - 1), indexing="xy")
     a = (j * n_u + i).ravel()
     b, c, d = a + 1, a + 1 + n_u, a + n_u
-    return SurfaceMesh(grid.points, np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)]))
+    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    return SurfaceMesh(grid.points, faces)
 
 
 # ----------------------------------------------------------------- exact solutions and rates
@@ -288,7 +289,8 @@ def test_isolated_node_is_a_mesh_error():
     with pytest.raises(MeshError, match="node 2 is isolated"):
         dirichlet_partition(K, [0])
     p = dirichlet_partition(K, [2, 0, 0])
-    assert p.supports.tolist() == [0, 2] and p.free.tolist() == [1]
+    assert p.supports.tolist() == [0, 2]
+    assert p.free.tolist() == [1]
 
 
 # ------------------------------------------------------------------------- backends, bound

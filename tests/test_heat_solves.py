@@ -49,7 +49,8 @@ def test_implicit_converges_to_steady(plane):
     for _ in range(40):
         T = s.advance(t.points, q, 1.0)
     assert_allclose(T, T_ss, rtol=1e-10, atol=1e-12)
-    assert s.stats["factorisations"] == 1 and s.stats["reuses"] == 39
+    assert s.stats["factorisations"] == 1
+    assert s.stats["reuses"] == 39
 
 
 @pytest.mark.parametrize(("method", "backend", "sweeps", "steps"), [

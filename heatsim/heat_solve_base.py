@@ -1,0 +1,197 @@
+"""Common state of the heat solves (MODEL_SPEC §4 switch "heat", §5): the fixed-pattern
+operator on the current or rest geometry, its refresh rule, the Dirichlet split (Eq. 3) and
+the free-node block ``K_II`` for factorisation (see ``heatsim.heat_solves``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+
+from heatsim import heat_kernels
+from heatsim.conduction import OperatorAssembler
+from heatsim.dirichlet import dirichlet_partition
+from heatsim.errors import ParameterError
+from heatsim.heat_inputs import check_areas, check_capacity
+
+__all__ = ["HeatSolve", "DEFAULT_SAFETY", "DEFAULT_REFRESH_TOL"]
+
+
+#: Safety factor theta on the explicit heat bound (MODEL_SPEC §5).
+DEFAULT_SAFETY = 0.9
+#: Default refresh tolerance (fraction of the mean edge length) of the factorised solves.
+DEFAULT_REFRESH_TOL = 0.05
+
+
+class HeatSolve:
+    """Common state and geometry handling of the four heat solves (not used directly).
+
+    Parameters
+    ----------
+    mesh : SurfaceMesh or GridMesh
+    conductivity : float, ``(n,)`` or ``(n, 2)`` on grid nets (W/K)
+    capacity : a, float or ``(n,)`` (J/(K m^2)); ``C_i = a_i A_i``
+    supports : node ids of B (Dirichlet, T = T0, Eq. 3)
+    T0 : boundary temperature (K); must be 0 with ``anisotropy="literal"`` (MODEL_SPEC §4)
+    anisotropy : "isotropic" | "conservative" (default, MODEL_SPEC §4) | "literal"
+    geometry : "current" (re-assemble on P) | "rest"
+    weights : "cotan" | "clamped"
+    refresh_tol : re-assembly threshold as a fraction of the mean edge length
+    backend : "numba" (compiled kernels, default) | "numpy" (reference paths)
+    """
+
+    kind = "base"
+    default_refresh_tol = 0.0
+    _extra_options: tuple = ()
+
+    def __init__(self, mesh, conductivity, capacity, supports, T0=0.0, anisotropy="conservative",
+                 geometry="current", weights="cotan", refresh_tol=None, backend="numba"):
+        if geometry not in ("current", "rest"):
+            raise ParameterError(f"geometry: expected 'current' or 'rest', got {geometry!r}")
+        T0 = float(T0)
+        if not math.isfinite(T0):
+            raise ParameterError(f"T0: must be finite, got {T0!r}")
+        if anisotropy == "literal" and T0 != 0.0:
+            raise ParameterError(
+                f"T0: the literal anisotropic form (Eq. 10/12) requires T0 = 0, got {T0!r} "
+                "(MODEL_SPEC §4 switch table, §6 'zero load must give zero motion')"
+            )
+        tol = self.default_refresh_tol if refresh_tol is None else float(refresh_tol)
+        if not (tol >= 0.0 and math.isfinite(tol)):
+            raise ParameterError(f"refresh_tol: must be finite and >= 0, got {refresh_tol!r}")
+        self.mesh = mesh
+        self.T0 = T0
+        self.geometry = geometry
+        self.refresh_tol = tol
+        self.anisotropy = anisotropy
+        self._asm = asm = OperatorAssembler(mesh, conductivity, anisotropy, weights, backend)
+        self.backend = asm.backend
+        self.n = asm.n
+        self._cap = check_capacity(capacity, asm.n)
+        rest = np.ascontiguousarray(mesh.points, dtype=np.float64)
+        data, area, omega = asm.assemble(rest)
+        check_areas(area)
+        self._warned = asm.check_weights(omega, where=f"{self.kind} heat solve",
+                                         stacklevel=5) > 0
+        self._K = asm.matrix(data)
+        self.partition = dirichlet_partition(self._K, supports)
+        self._free = self.partition.free
+        self._free_f = self.partition.free_mask.astype(np.float64)
+        self._lbar = float(np.mean(mesh.edge_lengths(rest)))
+        self._P_ref = rest.copy()
+        self._version = 0
+        self._theta = np.zeros(self.n)
+        self.stats = dict(steps=0, assemblies=1, factorisations=0, reuses=0, sweeps=0,
+                          substeps=0)
+        self._set_values(data, area, omega)
+
+    # -- operator state --------------------------------------------------------------------
+    def _set_values(self, data, area, omega):
+        self._K.data = data
+        self._area = area
+        self._omega = omega
+        self._C = self._cap * area
+
+    def _update_geometry(self, P):
+        """Re-assemble on P when a node moved more than refresh_tol * Lbar; True if it did."""
+        if self.geometry == "rest" or P is None:
+            return False
+        P = np.asarray(P, dtype=np.float64)
+        if P.shape != self._P_ref.shape:
+            raise ParameterError(f"P: expected shape {self._P_ref.shape}, got {P.shape}")
+        if self.backend == "numba":
+            disp2 = heat_kernels.max_disp2(np.ascontiguousarray(P), self._P_ref)
+        else:
+            d = P - self._P_ref
+            disp2 = float(np.einsum("ij,ij->i", d, d).max())
+        if not disp2 > (self.refresh_tol * self._lbar) ** 2:
+            return False
+        data, area, omega = self._asm.assemble(P)
+        if not area.min() > 0.0:
+            check_areas(area)
+        if not self._warned and omega.size and omega.min() < 0.0:
+            self._warned = self._asm.check_weights(omega, where=f"{self.kind} heat solve",
+                                                   stacklevel=4) > 0
+        self._set_values(data, area, omega)
+        self._P_ref = P.copy()
+        self._version += 1
+        self.stats["assemblies"] += 1
+        return True
+
+    def _source(self, q):
+        """``Q = q A`` ``(n,)`` (W); q per area, scalar or ``(n,)`` (only q_c != 0 in the model)."""
+        q = np.asarray(q, dtype=np.float64)
+        if q.ndim and q.shape != (self.n,):
+            raise ParameterError(f"q: expected scalar or ({self.n},), got shape {q.shape}")
+        return q * self._area
+
+    def _sub_csc(self):
+        """Fixed CSC pattern of ``K_II`` and the map from K.data slots into it (built lazily)."""
+        if not hasattr(self, "_ii"):
+            asm, f = self._asm, self._free
+            tags = sp.csr_matrix((np.arange(1, asm.nnz + 1, dtype=np.float64), asm.indices,
+                                  asm.indptr), shape=(asm.n, asm.n))
+            sub = tags[f][:, f].tocsc()
+            sub.sort_indices()
+            col = np.repeat(np.arange(f.size), np.diff(sub.indptr))
+            self._ii = (sub.data.astype(np.int64) - 1, sub.indices, sub.indptr,
+                        np.flatnonzero(sub.indices == col))
+        return self._ii
+
+    def _factor(self, diag_shift=None):
+        """splu of ``K_II (+ diag_shift)``; symmetric ordering when K is symmetric."""
+        slot, indices, indptr, dpos = self._sub_csc()
+        data = self._K.data[slot]
+        if diag_shift is not None:
+            data[dpos] += diag_shift
+        nI = self._free.size
+        A = sp.csc_matrix((data, indices, indptr), shape=(nI, nI))
+        symmetric = not self._asm.grid and self.anisotropy != "literal"
+        if symmetric:
+            lu = splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                      options=dict(SymmetricMode=True))
+        else:
+            lu = splu(A)
+        self.stats["factorisations"] += 1
+        return lu
+
+    # -- protocol --------------------------------------------------------------------------
+    @property
+    def T(self) -> np.ndarray:
+        """Current temperature ``(n,)`` (K); the supports hold T0."""
+        return self.T0 + self._theta
+
+    def reset(self, T=None):
+        """Set the field to T (``(n,)``, supports forced to T0) or to T0 everywhere.
+
+        Caches (assembled operator, factorisations) and stats are kept.
+        """
+        if T is None:
+            self._theta = np.zeros(self.n)
+        else:
+            T = np.asarray(T, dtype=np.float64)
+            if T.shape != (self.n,):
+                raise ParameterError(f"T: expected shape ({self.n},), got {T.shape}")
+            self._theta = (T - self.T0) * self._free_f
+
+    def explicit_bound(self, P=None) -> float:
+        """Stable forward-Euler step (s) on the free nodes, MODEL_SPEC §5, no safety factor.
+
+        inf for the implicit, steady and relaxation solves.
+        """
+        return math.inf
+
+    def _bound_on(self, P=None):
+        if P is None or self.geometry == "rest":
+            data, omega, C = self._K.data, self._omega, self._C
+        else:
+            data, area, omega = self._asm.assemble(np.asarray(P, dtype=np.float64))
+            C = self._cap * area
+        b = self._asm.node_bounds(data, omega, C)[self._free]
+        i = int(np.argmin(b))
+        return float(b[i]), int(self._free[i])
+
+    def advance(self, P, q, dt):  # pragma: no cover - abstract
+        raise NotImplementedError
