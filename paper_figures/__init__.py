@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -23,6 +24,7 @@ from pathlib import Path
 from paper_figures.io import MissingResults, ResultSet, find_column, select_runs
 
 __all__ = [
+    "CORE_MODULES",
     "MODULES",
     "MissingResults",
     "DrawnFigures",
@@ -34,8 +36,12 @@ __all__ = [
     "main",
 ]
 
-#: figure modules in drawing (and report) order
-MODULES = ("fig3", "fig4", "fig5", "profiles", "error_maps", "heatmap")
+#: the figure modules of this package, in drawing (and report) order
+CORE_MODULES = ("fig3", "fig4", "fig5", "profiles", "error_maps", "heatmap")
+#: figure modules contributed beside them (same API), drawn when present
+EXTRA_MODULES = ("pareto",)
+MODULES = CORE_MODULES + tuple(
+    m for m in EXTRA_MODULES if importlib.util.find_spec(f"paper_figures.{m}") is not None)
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "out"
 

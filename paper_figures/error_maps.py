@@ -54,6 +54,8 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
     for _, row in runs.iterrows():
         f = needs.fields(rs, row, keys)
         if f is not None:
+            if str(row.get("geometry.shape", "")) != "plane":  # grid nets: close the poles
+                f = dict(f, faces=style.cap_holes(f["faces"]))
             data.append((row, f))
     needs.check()
 

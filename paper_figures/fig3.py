@@ -42,8 +42,8 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
                             curves=False, prefix="fig3", **crit)
         row = needs.run(rs, f"Fig. 3 {direction}", **crit)
         f = needs.fields(rs, row, keys)
-        if f is not None:
-            data[direction] = (row, f)
+        if f is not None:  # grid nets have no pole nodes: close the pole rings for drawing
+            data[direction] = (row, dict(f, faces=style.cap_holes(f["faces"])))
     needs.check()
 
     rest = data["compressive"][1]["rest_points"]

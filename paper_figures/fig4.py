@@ -29,6 +29,9 @@ FORM_LABEL = {"literal": "literal  $\\nabla^2(kT)$", "conservative":
 MIN_CONTRAST = 1.5
 PLANE_VIEWS = ((30, -60), (3, -90))
 SUPERQUADRIC_VIEWS = ((25, -60), (3, -90))
+#: heat solve drawn in 3-D when both are stored: materials show in the transient (F5)
+PREFERRED_HEAT = "implicit"
+HEAT_LABEL = {"implicit": "transient heat", "steady": "steady heat", "": ""}
 FIGURES = {NAME: (
     "Fig. 4 redrawn: inhomogeneous conductivity, low-conductivity regions in red as in the "
     "paper. Left: the plane (undeformed, then two views under a tensile force at the "
@@ -77,25 +80,39 @@ def _norm(fields: list[dict]) -> mcolors.Normalize:
     return mcolors.Normalize(float(lo), float(hi), clip=True)
 
 
+def _heat(row) -> str:
+    return str(row.get("model.heat", "")) if row is not None else ""
+
+
 def draw(results_dir="results", out_dir="paper_figures/out") -> list:
     needs = Needs(NAME, results_dir)
     keys = ("rest_points", "points", "faces", "temperature", "conductivity", "contact")
-    data = {}
+    data = {}  # (obj, form) -> (row, fields) drawn in 3-D (transient heat when stored)
+    series = {}  # (obj, heat) -> {form: fields}, for the bottom row
     for obj in ("plane", "superquadric"):
         for form in FORMS:
             crit = {"geometry__shape": obj, "model__anisotropy": form}
             what = f"Fig. 4 {obj}, {form}"
-            if obj == "plane":  # the paper loads the plane in tension; take that if stored
-                rs = needs.find_set(["fig4", "fig4_plane"], what, curves=False, prefix="fig4",
-                                    load__direction="tensile", **crit) if _has(
-                    needs, ["fig4", "fig4_plane"], load__direction="tensile", **crit) else None
-                if rs is not None:
-                    crit["load__direction"] = "tensile"
-            if obj != "plane" or rs is None:
-                rs = needs.find_set(["fig4", f"fig4_{obj}"], what, curves=False,
-                                    prefix="fig4", **crit)
-            row = needs.run(rs, what, **crit)
-            data[(obj, form)] = (row, needs.fields(rs, row, keys))
+            cands = ["fig4", f"fig4_{obj}"]
+            if obj == "plane" and _has(needs, cands, load__direction="tensile", **crit):
+                crit["load__direction"] = "tensile"  # the paper loads the plane in tension
+            rs = needs.find_set(cands, what, curves=False, prefix="fig4", **crit)
+            rows = needs.runs(rs, what, **crit)
+            if not len(rows):
+                data[(obj, form)] = (None, None)
+                continue
+            rows = rows.sort_values("run_id")
+            heats = [_heat(r) for _, r in rows.iterrows()]
+            pick = heats.index(PREFERRED_HEAT) if PREFERRED_HEAT in heats else 0
+            by_heat = [c for c in ("model.heat",) if c in rows.columns] or None
+            for _, row in rows.drop_duplicates(by_heat).iterrows():
+                f = needs.fields(rs, row, keys)
+                if f is not None:
+                    f = dict(f, faces=style.cap_holes(f["faces"]) if obj != "plane"
+                             else f["faces"])
+                    series.setdefault((obj, _heat(row)), {})[form] = f
+            row = rows.iloc[pick]
+            data[(obj, form)] = (row, series.get((obj, _heat(row)), {}).get(form))
     needs.check()
 
     objects = {"plane": PLANE_VIEWS, "superquadric": SUPERQUADRIC_VIEWS}
@@ -106,7 +123,7 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
 
     fig = style.figure(style.TWO_COLUMN, 5.6)
     y_top, y_mid = 0.93, 0.43
-    top = fig.add_gridspec(2, 6, wspace=0.0, hspace=0.05, left=0.04, right=0.99, top=y_top,
+    top = fig.add_gridspec(2, 6, wspace=0.0, hspace=0.05, left=0.055, right=0.99, top=y_top,
                            bottom=y_mid)
     letters = iter("abcdef")
     sms = {}
@@ -135,8 +152,10 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
                 style.mark_contact(ax, P[f["contact"]], direction, 0.2 * size)
     for r, form in enumerate(FORMS):
         y = y_top - (r + 0.5) * (y_top - y_mid) / 2
-        fig.text(0.012, y, FORM_LABEL[form], rotation=90, va="center", ha="center",
-                 fontsize=7)
+        heats = sorted({HEAT_LABEL.get(_heat(data[(o, form)][0]), "") for o in objects})
+        fig.text(0.02, y, FORM_LABEL[form] + ("\n" + ", ".join(h for h in heats if h)
+                                               if any(heats) else ""),
+                 rotation=90, va="center", ha="center", fontsize=6.5)
     bars = fig.add_gridspec(1, 6, wspace=0.3, left=0.04, right=0.99, top=y_mid - 0.005,
                             bottom=y_mid - 0.025)
     for o_i, obj in enumerate(objects):
@@ -147,35 +166,43 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
             label += f"; displacements drawn x {factor[obj]:g}"
         cb.set_label(label, fontsize=7, labelpad=1)
         cb.ax.tick_params(labelsize=6, pad=1)
-    bottom = fig.add_gridspec(1, 2, wspace=0.22, left=0.08, right=0.99, top=0.31,
-                              bottom=0.075)
+    panels = [(o, h) for o in objects for h in sorted(
+        {h for (oo, h) in series if oo == o}, key=lambda h: (h != PREFERRED_HEAT, h))
+        if set(series[(o, h)]) == set(FORMS)]
+    bottom = fig.add_gridspec(1, max(len(panels), 1), wspace=0.3, left=0.08, right=0.99,
+                              top=0.31, bottom=0.075)
     # bottom row: |u| against distance from the contact, per form, low-k nodes red
-    for o_i, obj in enumerate(objects):
-        ax = fig.add_subplot(bottom[0, o_i])
+    for p_i, (obj, heat) in enumerate(panels):
+        ax = fig.add_subplot(bottom[0, p_i])
         for form, marker in zip(FORMS, ("o", "x"), strict=True):
-            _, f = data[(obj, form)]
+            f = series[(obj, heat)][form]
             X, P = f["rest_points"], f["points"]
             d = np.linalg.norm(X - X[f["contact"]], axis=1) / style.CM
             u = np.linalg.norm(P - X, axis=1) / style.CM
             low = low_conductivity(f["conductivity"])
-            ax.scatter(d[~low], u[~low], s=6 if marker == "o" else 8, marker=marker,
-                       facecolors="none" if marker == "o" else "0.35",
-                       edgecolors="0.35" if marker == "o" else None, linewidths=0.5,
-                       label=f"{form}, normal k")
-            ax.scatter(d[low], u[low], s=6 if marker == "o" else 8, marker=marker,
-                       facecolors="none" if marker == "o" else style.LOW_K_COLOUR,
-                       edgecolors=style.LOW_K_COLOUR if marker == "o" else None,
-                       linewidths=0.5, label=f"{form}, low k")
-        ax.set_xlabel("distance from the contact (cm)")
-        ax.set_ylabel("|displacement| (cm)")
-        ax.set_title(f"({'gh'[o_i]}) {obj}: |u| by region", loc="left")
+            for sel, colour, region in ((~low, "0.35", "normal k"),
+                                        (low, style.LOW_K_COLOUR, "low k")):
+                ax.scatter(d[sel], u[sel], s=5 if marker == "o" else 7, marker=marker,
+                           facecolors="none" if marker == "o" else colour,
+                           edgecolors=colour if marker == "o" else None, linewidths=0.5,
+                           label=f"{form}, {region}")
+        ax.set_xlabel("distance from contact (cm)", fontsize=7)
+        if p_i == 0:
+            ax.set_ylabel("|displacement| (cm)", fontsize=7)
+        ax.set_title(f"({'ghij'[p_i]}) {obj}, {HEAT_LABEL.get(heat, heat)}", loc="left",
+                     fontsize=7)
         ax.set_xlim(left=0)
         ax.set_ylim(bottom=0)
         ax.grid(alpha=0.25, lw=0.5)
-        ax.legend(fontsize=6, loc="upper right", ncol=1, handletextpad=0.2)
+        ax.tick_params(labelsize=6)
+        if p_i == 0:
+            ax.legend(fontsize=5.5, loc="upper right", handletextpad=0.1, borderaxespad=0.2)
     fig.legend(handles=[Patch(facecolor=style.LOW_K_COLOUR, label="low conductivity")],
                loc="upper right", bbox_to_anchor=(0.995, 0.998), fontsize=7)
-    prov = needs.provenance(displacement_factor=factor, forms=list(FORMS))
+    prov = needs.provenance(displacement_factor=factor, forms=list(FORMS),
+                            heat_drawn_3d={f"{o}/{fm}": _heat(data[(o, fm)][0])
+                                           for o in objects for fm in FORMS},
+                            bottom_panels=[f"{o}/{h}" for o, h in panels])
     return style.save(fig, out_dir, NAME, prov, FIGURES[NAME])
 
 

@@ -72,6 +72,29 @@ def _fields_keys(rs: ResultSet, run_id: str) -> set:
         return set(z.files)
 
 
+#: when a set holds several scenes, prefer these values (node-by-node FEM match, Fig. 3 load)
+PREFER = (("geometry.mesh", "triangle"), ("load.direction", "compressive"))
+
+
+def _one_scene(runs: pd.DataFrame) -> pd.DataFrame:
+    """The runs of one scene (apart from the closure): the preferred mesh and direction,
+    then the largest load peak, then the most common value of any other varying column."""
+    for col, value in PREFER:
+        if col in runs.columns and (runs[col].astype(str) == value).any():
+            runs = runs[runs[col].astype(str) == value]
+    if "load.peak" in runs.columns:
+        peak = pd.to_numeric(runs["load.peak"], errors="coerce")
+        if peak.notna().any():
+            runs = runs[np.isclose(peak, peak.max())]
+    params = [c for c in runs.columns if "." in str(c) and not str(c).startswith(
+        ("metric.", "time.")) and not str(c).endswith("closure")]
+    for c in params:
+        vals = runs[c].astype(str)
+        if vals.nunique() > 1:
+            runs = runs[vals == vals.mode().iloc[0]]
+    return runs
+
+
 def closure_runs(needs: Needs, what: str) -> tuple[ResultSet | None, pd.DataFrame]:
     """The result set and runs (one per closure, same scene otherwise) of the comparison.
 
@@ -99,13 +122,7 @@ def closure_runs(needs: Needs, what: str) -> tuple[ResultSet | None, pd.DataFram
         runs = runs[np.asarray(has_fem, dtype=bool)]
         if not len(runs):
             continue
-        # one scene: the most common shape and direction, then one run per closure
-        keys = [c for c in ("geometry.shape", "load.direction") if c in runs.columns]
-        if keys:
-            mode = runs.groupby(keys).size().idxmax()
-            mode = mode if isinstance(mode, tuple) else (mode,)
-            for k, v in zip(keys, mode, strict=True):
-                runs = runs[runs[k] == v]
+        runs = _one_scene(runs)
         ccol = [c for c in runs.columns if str(c).endswith("closure")][0]
         runs = runs.sort_values("run_id").drop_duplicates(ccol)
         if runs[ccol].nunique() > (best_runs[ccol].nunique() if len(best_runs) else 0):
@@ -148,6 +165,8 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
     for _, row in runs.iterrows():
         f = needs.fields(rs, row, keys)
         if f is not None:
+            if str(row.get("geometry.shape", "")) != "plane":  # grid nets: close the poles
+                f = dict(f, faces=style.cap_holes(f["faces"]))
             data.append((row, f))
     needs.check()
 

@@ -41,6 +41,7 @@ __all__ = [
     "figure",
     "damping_colours",
     "draw_surface",
+    "cap_holes",
     "face_values",
     "set_equal_aspect",
     "magnification",
@@ -130,6 +131,38 @@ def damping_colours(values) -> dict:
 def face_values(faces: np.ndarray, nodal: np.ndarray) -> np.ndarray:
     """Per-face value: the mean of the face's three nodal values, ``(m,)``."""
     return np.asarray(nodal, dtype=float)[np.asarray(faces)].mean(axis=1)
+
+
+def cap_holes(faces: np.ndarray) -> np.ndarray:
+    """``faces`` plus a fan over every boundary loop, for drawing closed bodies.
+
+    Rectangular (grid) nets of a superquadric have no pole nodes, so their triangulated
+    quads leave a hole inside each pole ring (and the contact sits on the top ring). Each
+    loop of boundary edges gets a fan from its first node, oriented like its neighbours;
+    no node is added. Do not call it for open bodies (the plane), whose border is real.
+    """
+    faces = np.asarray(faces, dtype=np.int64)
+    he = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    key = np.sort(he, axis=1)
+    _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    border = he[counts[inv.ravel()] == 1]
+    if not len(border):
+        return faces
+    nxt = dict(zip(border[:, 0].tolist(), border[:, 1].tolist(), strict=True))
+    caps, seen = [], set()
+    for start in border[:, 0].tolist():
+        if start in seen:
+            continue
+        loop, a = [], start
+        while a not in seen and a in nxt:
+            seen.add(a)
+            loop.append(a)
+            a = nxt[a]
+        if len(loop) >= 3 and a == start:
+            loop = np.asarray(loop)
+            k = np.arange(1, len(loop) - 1)
+            caps.append(np.stack([np.full(k.size, loop[0]), loop[k + 1], loop[k]], axis=1))
+    return np.concatenate([faces, *caps]) if caps else faces
 
 
 def set_equal_aspect(ax, points: np.ndarray, pad: float = 0.02, zoom: float = 1.25) -> None:

@@ -147,15 +147,18 @@ def make_synthetic_results(root: Path, n: int = 20) -> Path:
     # fig4: plane (tensile) and superquadric, literal and conservative
     rows, curves, fields = [], [], {}
     for form, gain in (("literal", 1.0), ("conservative", 0.7)):
-        rid = f"f4p{form[0]}"
-        rows.append(_row(rid, "fig4", **{"geometry.shape": "plane", "load.direction": "tensile",
-                                         "model.anisotropy": form}))
-        f = _fields(pl, plf, centre, border, 1, 0.01, 0.025, k_pl_low, gain)
-        f["points"][low_pl] = pl[low_pl] + (f["points"][low_pl] - pl[low_pl]) * (1 - gain)
-        fields[rid] = f
-        rid = f"f4s{form[0]}"
-        rows.append(_row(rid, "fig4", **{"model.anisotropy": form}))
-        fields[rid] = _fields(sq, sqf, top, sup_sq, -1, 0.008, 0.025, k_sq_low, gain)
+        for heat, hgain in (("implicit", 1.0), ("steady", 0.5)):
+            rid = f"f4p{form[0]}{heat[0]}"
+            rows.append(_row(rid, "fig4", **{"geometry.shape": "plane", "model.heat": heat,
+                                             "load.direction": "tensile",
+                                             "model.anisotropy": form}))
+            f = _fields(pl, plf, centre, border, 1, 0.01, 0.025, k_pl_low, gain)
+            f["points"][low_pl] = pl[low_pl] + (f["points"][low_pl] - pl[low_pl]) * (
+                1 - gain * hgain)
+            fields[rid] = f
+            rid = f"f4s{form[0]}{heat[0]}"
+            rows.append(_row(rid, "fig4", **{"model.anisotropy": form, "model.heat": heat}))
+            fields[rid] = _fields(sq, sqf, top, sup_sq, -1, 0.008, 0.025, k_sq_low, gain)
     _write(root, "fig4", rows, curves, fields)
 
     # fig5: damping ramp, plus a quasi-static (slow) run with FEM curves
@@ -220,7 +223,7 @@ def drawn(results, tmp_path_factory):
     from paper_figures import draw_all
 
     out = tmp_path_factory.mktemp("out")
-    return out, draw_all(results, out)
+    return out, draw_all(results, out, only=FIGURE_MODULES)
 
 
 def _is_png(path: Path) -> bool:
@@ -267,10 +270,10 @@ def test_png_and_pdf_carry_provenance(drawn):
 
 
 def test_draw_all_returns_every_figure_and_index_has_captions(drawn):
-    from paper_figures import MODULES, figure_index
+    from paper_figures import CORE_MODULES, figure_index
 
     tmp_path, figures = drawn
-    assert set(figures) == set(MODULES)
+    assert set(figures) == set(CORE_MODULES) == set(FIGURE_MODULES)
     assert figures.missing is None
     index = figure_index(tmp_path)
     assert [name for name, _, _ in index] == ["fig3", "fig4", "fig5", "profiles",
@@ -320,12 +323,12 @@ def test_missing_run_is_named_with_its_parameter(results, tmp_path):
 
 
 def test_empty_results_dir_lists_every_figure(tmp_path):
-    from paper_figures import MODULES, MissingResults, draw_all
+    from paper_figures import CORE_MODULES, MissingResults, draw_all
 
     with pytest.raises(MissingResults) as info:
         draw_all(tmp_path, tmp_path / "out")
-    assert set(info.value.missing) == set(MODULES)
-    assert all("no such file" in m for items in info.value.missing.values() for m in items)
+    assert set(CORE_MODULES) <= set(info.value.missing)
+    assert all("no such file" in m for fig in CORE_MODULES for m in info.value.missing[fig])
 
 
 def test_fig5_selects_paper_dampings_in_scene_units(results):
@@ -412,3 +415,20 @@ def test_no_solver_import_statement_in_paper_figures():
                 continue
             for name in names:
                 assert name.split(".")[0] not in SOLVERS, f"{path.name} imports {name}"
+
+
+def test_cap_holes_closes_pole_rings_of_a_grid_net_consistently():
+    from paper_figures.style import cap_holes
+
+    pts, faces = _superquadric(12, 10)
+    n_ring = 12 * 10
+    grid_faces = faces[~np.isin(faces, [n_ring, n_ring + 1]).any(axis=1)]  # no pole nodes
+    capped = cap_holes(grid_faces)
+    assert len(capped) == len(grid_faces) + 2 * (12 - 2)
+    he = np.concatenate([capped[:, [0, 1]], capped[:, [1, 2]], capped[:, [2, 0]]])
+    directed = set(map(tuple, he.tolist()))
+    assert len(directed) == len(he)  # no half-edge twice: consistent orientation
+    assert all((b, a) in directed for a, b in directed)  # closed
+    assert capped.max() < n_ring  # no node added
+    plane_pts, plane_faces = _plane(5)
+    assert len(cap_holes(plane_faces)) == len(plane_faces) + 16 - 2  # border loop of 16 nodes
