@@ -144,6 +144,7 @@ class HeatAnalogyModel:
         self.heat_kind = o.heat_kind
         self.heat = heat_solve if heat_solve is not None else self._make_heat(self.heat_kind)
         self._probe_heat = None
+        self._theta_unit = None
 
         self.guard = StabilityGuard(X, _faces_of(mesh), self.L_min, self.masses,
                                     o.energy_growth)
@@ -242,19 +243,25 @@ class HeatAnalogyModel:
             d = np.asarray(direction, float)
             d = d / np.linalg.norm(d)
             q = self._q_estimate(F_mag * d, F_mag)
-            if q == 0.0:
-                T = np.full(self.n, self.params.T0)
-            else:
-                if self._probe_heat is None:
-                    self._probe_heat = (self.heat if self.heat_kind == "steady"
-                                        and self.heat_geometry == "rest"
-                                        else self._make_heat("steady", geometry="rest"))
-                qv = np.zeros(self.n)
-                qv[self.contact] = q
-                T = np.array(self._probe_heat.advance(self.X, qv, 1.0), copy=True)
-                self._probe_heat.reset()
+            # steady T is linear in q on the rest geometry: one solve for q_c = 1, cached
+            T = self.params.T0 + q * self._unit_temperature() if q != 0.0 else \
+                np.full(self.n, self.params.T0)
             P = self.X
         return self.closure.stiffness(self.X if P is None else P, T)
+
+    def _unit_temperature(self) -> np.ndarray:
+        """Steady T - T0 for q_c = 1 on the rest geometry (cached; §5 bound, F^2 scaling)."""
+        if self._theta_unit is None:
+            if self._probe_heat is None:
+                self._probe_heat = (self.heat if self.heat_kind == "steady"
+                                    and self.heat_geometry == "rest"
+                                    else self._make_heat("steady", geometry="rest"))
+            qv = np.zeros(self.n)
+            qv[self.contact] = 1.0
+            self._theta_unit = np.array(self._probe_heat.advance(self.X, qv, 1.0),
+                                        copy=True) - self.params.T0
+            self._probe_heat.reset()
+        return self._theta_unit
 
     def _q_estimate(self, F_vec, F_mag):
         """q_c for the time-step bound: the Hooke value when the source depends on the state."""
@@ -268,8 +275,13 @@ class HeatAnalogyModel:
     def time_step_bound(self, F_mag: float, direction=(0.0, 0.0, -1.0)) -> tuple[float, int, str]:
         """Automatic Delta t (§5) for the load magnitude F_mag: (dt, node, which)."""
         K = self.stiffness_bound(F_mag, direction)
-        return stable_time_step(self.masses, self.damping, K, self.mech_free,
-                                self.options.integrator, self.options.safety)
+        dt, node, which = stable_time_step(self.masses, self.damping, K, self.mech_free,
+                                           self.options.integrator, self.options.safety)
+        if F_mag > 0:  # |V| dt <= 0.1 L_min with the terminal speed |F|/gamma_c (§5)
+            dt_v = self.options.speed_fraction * self.L_min * self.damping[self.contact] / F_mag
+            if dt_v < dt:
+                dt, node, which = dt_v, self.contact, "speed"
+        return dt, node, which
 
     def check_time_step(self, dt: float, F_mag: float, direction=(0.0, 0.0, -1.0)) -> None:
         """Raise TimeStepError when dt is above the §5 bound for load F_mag."""
