@@ -25,11 +25,12 @@ __all__ = [
     "linear_stiffness",
     "rigid_body_modes",
     "solve_constrained",
+    "direct_factor",
     "solve_linear",
 ]
 
 #: ``solver="auto"`` solves directly up to this many free DOFs, by AMG-CG above.
-AUTO_DIRECT_MAX_DOFS = 30_000
+AUTO_DIRECT_MAX_DOFS = 40_000
 #: Relative residual tolerance of AMG-preconditioned CG.
 CG_RTOL = 1e-10
 
@@ -82,7 +83,7 @@ def solve_constrained(K, f, dofs, values, solver: str = "auto", basis=None, rtol
     kind = _choose(solver, int(free.sum()))
     t0 = time.perf_counter()
     if kind == "direct":
-        u[free] = spla.spsolve(Kff.tocsc(), rhs)
+        u[free] = direct_factor(Kff).solve(rhs)
         info = {"solver": "direct"}
     else:
         import pyamg
@@ -101,6 +102,17 @@ def solve_constrained(K, f, dofs, values, solver: str = "auto", basis=None, rtol
     info["seconds_solve"] = time.perf_counter() - t0
     info["n_free"] = int(free.sum())
     return u, info
+
+
+def direct_factor(K):
+    """SuperLU factorisation of a symmetric matrix (minimum degree on K + K^T, symmetric mode).
+
+    About 5x faster than scipy's default COLAMD ordering on 3-D elasticity stiffnesses.
+    """
+    return spla.splu(
+        K.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+        options={"SymmetricMode": True},
+    )
 
 
 def _choose(solver: str, n_free: int) -> str:

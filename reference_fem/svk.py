@@ -21,7 +21,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from heatsim.errors import ParameterError, SolverError
-from reference_fem.linear import AUTO_DIRECT_MAX_DOFS, CG_RTOL, rigid_body_modes
+from reference_fem.linear import AUTO_DIRECT_MAX_DOFS, CG_RTOL, direct_factor, rigid_body_modes
 from reference_fem.loads import boundary_conditions, vector_basis
 from reference_fem.materials import ElasticityAssembler
 from reference_fem.result import FEMResult, readout
@@ -39,6 +39,11 @@ class NewtonOptions:
     min_alpha : smallest line-search factor
     limit_ratio : load-path stiffness / initial stiffness below which a limit point is reported
     solver : "auto" | "direct" | "amg" for the condensed tangent systems
+    predictor : start each load step from the secant extrapolation of the last two states
+    tangent : "newton" refactorises the consistent tangent at every iterate; "auto" keeps the
+        last factorised tangent while it contracts the residual by ``contraction`` per
+        iterate (and refactorises when it does not, or when the line search fails)
+    contraction : the residual ratio above which "auto" refactorises
     """
 
     rtol: float = 1e-8
@@ -47,12 +52,17 @@ class NewtonOptions:
     min_alpha: float = 1.0 / 64.0
     limit_ratio: float = 0.02
     solver: str = "auto"
+    predictor: bool = True
+    tangent: str = "auto"
+    contraction: float = 0.1
 
     def __post_init__(self):
         if not (0 < self.rtol < 1):
             raise ParameterError(f"NewtonOptions.rtol must be in (0, 1), got {self.rtol}")
         if self.solver not in ("auto", "direct", "amg"):
             raise ParameterError(f"NewtonOptions.solver must be auto|direct|amg, got {self.solver!r}")
+        if self.tangent not in ("newton", "auto"):
+            raise ParameterError(f"NewtonOptions.tangent must be newton|auto, got {self.tangent!r}")
 
 
 class _Linear:
@@ -72,11 +82,7 @@ class _Linear:
             self._Kff = Kff
             self.solve = self._cg
         else:
-            lu = spla.splu(
-                Kff.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                options={"SymmetricMode": True},
-            )
-            self.solve = lu.solve
+            self.solve = direct_factor(Kff).solve
 
     def _cg(self, b):
         x, code = spla.cg(self._Kff, b, rtol=CG_RTOL, maxiter=1000, M=self._ml.aspreconditioner())
@@ -112,15 +118,22 @@ def newton_path(assembler, bc, load_factors, basis, options: NewtonOptions = New
     out = {k: [] for k in ("u", "f_int", "iterations", "seconds", "cutbacks", "stiffness",
                            "min_detF", "residual")}
     s_done, history = 0.0, []  # (load factor, path stiffness) of every converged sub-step
+    prev = (0.0, u)  # the previous converged state, for the secant predictor
+    cache = {}  # the last factorised tangent
     for step, s_target in enumerate(load_factors, start=1):
         t0 = time.perf_counter()
         iters = cutbacks = 0
         ds0 = ds = s_target - s_done
         while s_done < s_target - 1e-14:
             s_new = min(s_done + ds, s_target)
-            ok, u_new, k, info = _newton_step(assembler, bc, free, u, s_new, basis, options)
+            guess = None
+            if options.predictor and prev is not None and s_done > prev[0]:
+                guess = u + (s_new - s_done) / (s_done - prev[0]) * (u - prev[1])
+            ok, u_new, k, info = _newton_step(assembler, bc, free, u, s_new, basis, options, guess,
+                                              cache)
             iters += k
             if ok:
+                prev = (s_done, u)
                 u, s_done = u_new, s_new
                 history.append((s_new, info["stiffness"]))
                 ds = min(2.0 * ds, ds0)
@@ -140,6 +153,7 @@ def newton_path(assembler, bc, load_factors, basis, options: NewtonOptions = New
         out["residual"].append(info["residual"])
     out["initial_stiffness"] = history[0][1] if history else None
     out["history"] = history
+    out["factorisations"] = cache.get("factorisations", 0)
     return out
 
 
@@ -176,49 +190,84 @@ def _failure_message(step, s, info, history):
     return msg
 
 
-def _newton_step(assembler, bc, free, u0, s, basis, options):
-    """Newton iterations for load factor ``s`` from ``u0``; returns (ok, u, iterations, info)."""
+def _newton_step(assembler, bc, free, u0, s, basis, options, guess=None, cache=None):
+    """Newton iterations for load factor ``s`` from ``u0`` (or from ``guess`` when it keeps
+    det F > 0); returns (ok, u, iterations, info); on failure ``u`` is ``u0``.
+
+    ``cache["lin"]`` carries the last factorised tangent between calls (``tangent="auto"``).
+    """
+    cache = {} if cache is None else cache
     u = u0.copy()
     target = s * bc.values
     f_ext = s * bc.f_ext
     ref_load = np.linalg.norm(f_ext[free])
     kin = assembler.kinematics(u)
+    if guess is not None:
+        kin_g = assembler.kinematics(guess)
+        if kin_g.detF.min() > 0:
+            u, kin = guess.copy(), kin_g
     r_int = assembler.internal_force(kin)
     info = {"residual": np.inf, "stiffness": np.nan}
+    lin, fresh, refresh = cache.get("lin"), False, options.tangent == "newton"
     for k in range(1, options.max_iterations + 1):
         R = r_int - f_ext
-        lin = _Linear(assembler.tangent(kin), free, options.solver, basis)
+        if lin is None or refresh:
+            lin, fresh = _Linear(assembler.tangent(kin), free, options.solver, basis), True
+            cache["factorisations"] = cache.get("factorisations", 0) + 1
+        else:
+            fresh = False
         du = np.zeros_like(u)
         du[~free] = target - u[~free]
         du[free] = lin.solve(-R[free] - lin.K_fd @ du[~free])
-        if not np.isfinite(du).all():
-            info["reason"] = "singular tangent"
-            return False, u0, k, info
         norm0 = np.linalg.norm(R[free])
-        first = np.any(du[~free] != 0)
-        alpha = 1.0
-        while True:
-            trial = u + alpha * du
-            kin_t = assembler.kinematics(trial)
-            if kin_t.detF.min() > 0:
-                r_t = assembler.internal_force(kin_t)
-                norm_t = np.linalg.norm((r_t - f_ext)[free])
-                if first or norm_t < norm0 or norm0 == 0:
-                    break
-            alpha *= 0.5
-            if alpha < options.min_alpha:
-                info["reason"] = ("det F <= 0 at a quadrature point" if kin_t.detF.min() <= 0
-                                  else "line search found no decrease")
-                return False, u0, k, info
+        ok, alpha, trial, kin_t, r_t, norm_t = _line_search(assembler, u, du, f_ext, free, norm0,
+                                                           target, options)
+        if not ok:
+            if not fresh:  # a lagged tangent may be the culprit: refactorise and retry
+                refresh = True
+                continue
+            cache["lin"] = None
+            info["reason"] = trial
+            return False, u0, k, info
         u, kin, r_int = trial, kin_t, r_t
         ref = max(ref_load, np.linalg.norm(r_int[~free]), 1e-300)
         info["residual"] = norm_t / ref
         atol = 1e-12 * max(np.abs(target).max(initial=0.0), 1e-300)
         if info["residual"] <= options.rtol and np.allclose(u[~free], target, rtol=0, atol=atol):
             info["stiffness"] = _path_stiffness(lin, bc, free)
+            cache["lin"] = lin
             return True, u, k, info
+        # lagged tangent: keep it while it contracts the residual fast enough
+        refresh = options.tangent == "newton" or (norm0 > 0 and norm_t > options.contraction * norm0)
+    cache["lin"] = None
     info["reason"] = f"no convergence in {options.max_iterations} iterations"
     return False, u0, options.max_iterations, info
+
+
+def _line_search(assembler, u, du, f_ext, free, norm0, target, options):
+    """Backtrack u + alpha du until det F > 0 everywhere and the free residual decreases.
+
+    The decrease is not required when du carries a Dirichlet increment (the residual of the
+    old state at the new prescribed values is not comparable). Returns
+    (ok, alpha, trial or reason, kinematics, internal force, residual norm).
+    """
+    if not np.isfinite(du).all():
+        return False, 0.0, "singular tangent", None, None, np.inf
+    first = np.abs(du[~free]).max(initial=0.0) > 1e-12 * np.abs(target).max(initial=0.0)
+    alpha = 1.0
+    while alpha >= options.min_alpha:
+        trial = u + alpha * du
+        kin_t = assembler.kinematics(trial)
+        if kin_t.detF.min() > 0:
+            r_t = assembler.internal_force(kin_t)
+            norm_t = np.linalg.norm((r_t - f_ext)[free])
+            if first or norm_t < norm0 or norm0 == 0:
+                return True, alpha, trial, kin_t, r_t, norm_t
+            reason = "line search found no decrease"
+        else:
+            reason = "det F <= 0 at a quadrature point"
+        alpha *= 0.5
+    return False, alpha, reason, None, None, np.inf
 
 
 def solve_svk(
@@ -258,6 +307,7 @@ def solve_svk(
         "relative_residual": path["residual"],
         "limit_point": int(soft[0]) + 1 if soft.size else None,
         "solver": options.solver,
+        "factorisations": path["factorisations"],
     }
     return FEMResult(
         force=np.array([r["force"] for r in reads]),

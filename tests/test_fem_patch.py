@@ -14,6 +14,7 @@ from reference_fem import (
     BoundaryConditions,
     ElasticityAssembler,
     Material,
+    NewtonOptions,
     linear_stiffness,
     newton_path,
     radial_solid,
@@ -30,6 +31,7 @@ from reference_fem.quality import signed_volumes
 from reference_fem.solid import SolidMesh
 
 MAT = Material(E=5.0e3, nu=0.45)
+TIGHT = NewtonOptions(rtol=1e-11)  # closed forms are checked to 1e-8: converge further
 F0 = np.eye(3) + np.array([[0.04, -0.02, 0.03], [0.01, -0.05, 0.02], [-0.03, 0.02, 0.06]])
 
 
@@ -82,7 +84,7 @@ def test_affine_patch(ball, order, model):
         f_int, P = K @ u, linear_stress(F0)
     else:
         asm = ElasticityAssembler(basis, MAT)
-        path = newton_path(asm, bcs(dofs, values, np.zeros(basis.N), basis.N), [0.5, 1.0], basis)
+        path = newton_path(asm, bcs(dofs, values, np.zeros(basis.N), basis.N), [0.5, 1.0], basis, TIGHT)
         u, f_int, P = path["u"][-1], path["f_int"][-1], svk_first_pk(F0, MAT)
     interior = np.setdiff1d(np.arange(basis.N), dofs)
     assert interior.size > 0
@@ -151,7 +153,7 @@ def test_hydrostatic_dead_pressure_svk(cushion, order, fraction):
     dofs = three_two_one(basis, cushion)
     f = dead_pressure(basis, p)
     path = newton_path(ElasticityAssembler(basis, MAT), bcs(dofs, np.zeros(dofs.size), f, basis.N),
-                       np.linspace(0.2, 1.0, 5 if order == 1 else 2), basis)
+                       np.linspace(0.2, 1.0, 5 if order == 1 else 2), basis, TIGHT)
     exact = (alpha - 1.0) * dilation(basis, cushion)
     assert_allclose(path["u"][-1], exact, rtol=0, atol=1e-8 * np.abs(exact).max())
     assert_allclose(1.5 * MAT.bulk_modulus * alpha * (alpha**2 - 1), -p, rtol=1e-12)
@@ -192,7 +194,7 @@ def test_uniaxial_svk_bar_free_lateral_faces(stretch, order):
     dofs = np.concatenate([dl, dr, nd[1:, origin].ravel(), nd[1, zaxis]])
     values = np.concatenate([np.zeros(dl.size), np.full(dr.size, (stretch - 1) * L), np.zeros(3)])
     path = newton_path(ElasticityAssembler(basis, MAT), bcs(dofs, values, np.zeros(basis.N), basis.N),
-                       np.linspace(0.25, 1.0, 4), basis)
+                       np.linspace(0.25, 1.0, 4), basis, TIGHT)
     u = path["u"][-1]
     lam2 = svk_uniaxial_lateral_stretch(stretch, MAT)
     exact = ((np.diag([stretch, lam2, lam2]) - np.eye(3)) @ basis.doflocs)[np.arange(basis.N) % 3, np.arange(basis.N)]

@@ -1,0 +1,46 @@
+"""Observed convergence rates (manufactured solution) and the superquadric mesh study."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from heatsim.shapes import superquadric_trimesh
+from reference_fem.convergence import (
+    REFERENCE,
+    manufactured_errors,
+    reference_solid,
+    superquadric_study,
+)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("order", "cells", "rate_l2", "rate_h1", "bound_l2"),
+    [(1, (4, 8, 16), 2.0, 1.0, 0.012), (2, (2, 4, 8), 3.0, 2.0, 0.01)],
+)
+def test_manufactured_solution_rates(order, cells, rate_l2, rate_h1, bound_l2):
+    df = manufactured_errors(order, cells)
+    last = df.iloc[-1]
+    # the finest pair is within 0.15 of the asymptotic rate (pre-asymptotic from below)
+    assert_allclose(last["rate_l2"], rate_l2, atol=0.15)
+    assert_allclose(last["rate_h1"], rate_h1, atol=0.15)
+    assert last["error_l2"] < bound_l2
+    assert np.all(np.diff(df["error_h1"]) < 0)
+
+
+def test_superquadric_study_small():
+    df = superquadric_study(configs=[(0, 2, 1), (0, 3, 1)])
+    assert list(df["n_layers"]) == [2, 3]
+    assert (df["contact_stiffness"] > 0).all()
+    assert df["contact_stiffness_rel_to_finest"].iloc[-1] == 0.0
+    # more layers soften the P1 solid (less locking)
+    assert df["contact_stiffness"].iloc[1] < df["contact_stiffness"].iloc[0]
+
+
+def test_reference_solid_shares_the_surface():
+    s = superquadric_trimesh()
+    solid = reference_solid(s)
+    assert_allclose(solid.points[: s.n_nodes], s.points, rtol=0, atol=0)
+    assert REFERENCE["order"] in (1, 2)
