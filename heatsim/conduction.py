@@ -16,6 +16,12 @@ geometric weight ``omega_rc``: dual length over edge length):
   this is exactly ``omega = (1/2 (dV- + dV+)) / dU+-`` for the u-neighbours (and u <-> v), i.e. the
   node-centred finite-volume form of MODEL_SPEC §2 (9). The rows are not symmetric. A missing
   neighbour (open border) contributes no flux: Neumann, MODEL_SPEC §6.
+  ``grid_form="printed"`` (default) is this. On a *curved* net it is inconsistent: the dual
+  length of node i is used on both faces, so the metric term of the Laplace-Beltrami operator
+  (e.g. ``-tan(eta) dT/deta`` on a sphere) is lost and the error does not fall under refinement
+  (tests/test_conduction.py). ``grid_form="midpoint"`` (not in the paper) takes the mean of the
+  two nodes' dual lengths for each coupling: symmetric, identical to "printed" on flat tensor
+  nets, and second-order consistent on smooth orthogonal curved nets.
 
 Conductivity forms (``anisotropy``):
 
@@ -46,6 +52,7 @@ from heatsim.errors import MeshQualityWarning, ParameterError
 from heatsim.heat_inputs import (
     ANISOTROPY_FORMS,
     BACKENDS,
+    GRID_FORMS,
     MIN_CONDUCTIVITY_RATIO,
     WEIGHT_RULES,
     check_areas,
@@ -81,7 +88,7 @@ def _grid_couplings(mesh):
     """Couplings of a GridMesh in the order u-, u+, v-, v+ (and the spacing each one uses)."""
     n = mesh.n_nodes
     nodes = np.arange(n, dtype=np.int64)
-    rows, cols, spacing_idx, perp_idx, direction = [], [], [], [], []
+    rows, cols, spacing_idx, perp_idx, perp_nb, direction = [], [], [], [], [], []
     for d, nb in enumerate((mesh.u_minus, mesh.u_plus, mesh.v_minus, mesh.v_plus)):
         nb = np.asarray(nb, dtype=np.int64)
         m = nb >= 0
@@ -91,9 +98,11 @@ def _grid_couplings(mesh):
         spacing_idx.append(d * n + r)
         # u-couplings (d < 2) use the v dual length (row 0 of perp), v-couplings row 1
         perp_idx.append((0 if d < 2 else 1) * n + r)
+        perp_nb.append((0 if d < 2 else 1) * n + nb[m])
         direction.append(np.full(r.size, 0 if d < 2 else 1, dtype=np.int64))
     cat = np.concatenate
-    return cat(rows), cat(cols), cat(direction), cat(spacing_idx), cat(perp_idx)
+    return (cat(rows), cat(cols), cat(direction), cat(spacing_idx), cat(perp_idx),
+            cat(perp_nb))
 
 
 class OperatorAssembler:
@@ -105,6 +114,8 @@ class OperatorAssembler:
     conductivity : float, ``(n,)`` or on grids ``(n, 2)`` (W/K)
     anisotropy : "isotropic" | "conservative" | "literal"
     weights : "cotan" (signed cotangent weights) | "clamped" (``max(w, 0)``, triangle nets)
+    grid_form : "printed" (Eq. 9/10 exactly, default) | "midpoint" (consistent on curved grid
+        nets, see the module docstring); ignored on triangle nets
     backend : "numba" (fused one-pass kernels of ``heatsim.heat_kernels``, default) | "numpy"
         (the mesh's own ``edge_weights``/``control_areas``/``spacings`` and ``np.bincount``;
         the reference the kernels are tested against)
@@ -114,7 +125,9 @@ class OperatorAssembler:
     """
 
     def __init__(self, mesh, conductivity=1.0, anisotropy="isotropic", weights="cotan",
-                 backend="numba"):
+                 backend="numba", grid_form="printed"):
+        if grid_form not in GRID_FORMS:
+            raise ParameterError(f"grid_form: expected one of {GRID_FORMS}, got {grid_form!r}")
         if weights not in WEIGHT_RULES:
             raise ParameterError(f"weights: expected one of {WEIGHT_RULES}, got {weights!r}")
         if backend not in BACKENDS:
@@ -125,9 +138,11 @@ class OperatorAssembler:
         self.n = n = int(mesh.n_nodes)
         self.anisotropy = anisotropy
         self.weights = weights
+        self.grid_form = grid_form if self.grid else "printed"
+        self.symmetric = anisotropy != "literal" and (not self.grid or grid_form == "midpoint")
         self.k = normalise_conductivity(conductivity, n, anisotropy, self.grid)
         if self.grid:
-            r, c, d, self._spacing_idx, self._perp_idx = _grid_couplings(mesh)
+            r, c, d, self._spacing_idx, self._perp_idx, self._perp_nb = _grid_couplings(mesh)
         else:
             r, c, d = _triangle_couplings(mesh)
         self.rows, self.cols, self.direction = r, c, d
@@ -166,7 +181,8 @@ class OperatorAssembler:
             P = np.ascontiguousarray(P, dtype=np.float64)
             if self.grid:
                 return heat_kernels.grid_geometry(P, self._nbrs, self._spacing_idx,
-                                                  self._perp_idx)
+                                                  self._perp_idx, self._perp_nb,
+                                                  self.grid_form == "midpoint")
             w, area = heat_kernels.tri_geometry(P, self._faces, self._face_edges,
                                                 self.rows.size // 2, self.weights == "clamped")
             return np.concatenate((w, w)), area
@@ -174,7 +190,11 @@ class OperatorAssembler:
             S = np.stack(mesh.spacings(P))  # (4, n): dU-, dU+, dV-, dV+ (nan = missing)
             S0 = np.nan_to_num(S, nan=0.0)
             perp = 0.5 * np.stack((S0[2] + S0[3], S0[0] + S0[1]))  # dual lengths (u-, v-edges)
-            omega = perp.reshape(-1)[self._perp_idx] / S.reshape(-1)[self._spacing_idx]
+            pf = perp.reshape(-1)
+            dual = pf[self._perp_idx]
+            if self.grid_form == "midpoint":
+                dual = 0.5 * (dual + pf[self._perp_nb])
+            omega = dual / S.reshape(-1)[self._spacing_idx]
             area = perp[0] * perp[1]  # 1/4 (dU- + dU+)(dV- + dV+)
         else:
             w = np.asarray(mesh.edge_weights(P), dtype=np.float64)
@@ -275,7 +295,7 @@ class HeatOperator:
 
 
 def heat_operator(mesh, P=None, conductivity=1.0, anisotropy="isotropic", weights="cotan",
-                  backend="numba"):
+                  backend="numba", grid_form="printed"):
     """Assemble the heat operator (Eq. 9/10 on grid nets, Eq. 11/12 on triangle nets).
 
     Parameters
@@ -286,12 +306,13 @@ def heat_operator(mesh, P=None, conductivity=1.0, anisotropy="isotropic", weight
     anisotropy : "isotropic" (uniform k) | "conservative" (harmonic edge k, F5) | "literal"
     weights : "cotan" | "clamped"; negative cotangent weights give a MeshQualityWarning
     backend : "numba" | "numpy" (reference path), see OperatorAssembler
+    grid_form : "printed" (Eq. 9/10) | "midpoint" (grid nets only), see the module docstring
 
     Returns
     -------
     HeatOperator
     """
-    asm = OperatorAssembler(mesh, conductivity, anisotropy, weights, backend)
+    asm = OperatorAssembler(mesh, conductivity, anisotropy, weights, backend, grid_form)
     data, area, omega = asm.assemble(P)
     check_areas(area)
     n_neg = asm.check_weights(omega)
@@ -302,7 +323,8 @@ def heat_operator(mesh, P=None, conductivity=1.0, anisotropy="isotropic", weight
 
 
 def explicit_heat_bound(mesh, P=None, conductivity=1.0, capacity=1.0, anisotropy="isotropic",
-                        weights="cotan", nodes=None, backend="numba") -> float:
+                        weights="cotan", nodes=None, backend="numba",
+                        grid_form="printed") -> float:
     """Largest stable forward-Euler heat step (s), MODEL_SPEC §5, *without* the safety factor.
 
     Triangle net: ``min_i a A_i / sum_j k_ij w_ij``; grid net (Eq. 9 as printed):
@@ -310,7 +332,7 @@ def explicit_heat_bound(mesh, P=None, conductivity=1.0, capacity=1.0, anisotropy
     form: ``k_i`` in place of ``k_ij``. ``nodes`` restricts the minimum (e.g. to free nodes).
     The caller applies theta = 0.9.
     """
-    asm = OperatorAssembler(mesh, conductivity, anisotropy, weights, backend)
+    asm = OperatorAssembler(mesh, conductivity, anisotropy, weights, backend, grid_form)
     data, area, omega = asm.assemble(P)
     cap = check_capacity(capacity, asm.n)
     b = asm.node_bounds(data, omega, cap * area)

@@ -10,12 +10,15 @@ import numpy as np
 
 from heatsim.errors import MeshError, ParameterError
 
-__all__ = ["ANISOTROPY_FORMS", "WEIGHT_RULES", "BACKENDS", "MIN_CONDUCTIVITY_RATIO", "is_grid",
+__all__ = ["ANISOTROPY_FORMS", "WEIGHT_RULES", "BACKENDS", "GRID_FORMS",
+           "MIN_CONDUCTIVITY_RATIO", "is_grid",
            "normalise_conductivity", "check_capacity", "check_areas"]
 
 ANISOTROPY_FORMS = ("isotropic", "conservative", "literal")
 WEIGHT_RULES = ("cotan", "clamped")
 BACKENDS = ("numba", "numpy")
+#: Grid-net forms: Eq. 9/10 exactly, or the consistent midpoint-dual variant (conduction).
+GRID_FORMS = ("printed", "midpoint")
 #: Smallest allowed k_min / k_max (MODEL_SPEC §6 "Very small k").
 MIN_CONDUCTIVITY_RATIO = 1e-6
 #: Relative spread below which a per-node k counts as uniform for ``"isotropic"``.

@@ -88,10 +88,11 @@ def tri_geometry(P, faces, face_edges, n_edges, clamp):  # pragma: no cover - co
 
 
 @_jit
-def grid_geometry(P, nbrs, spacing_idx, perp_idx):  # pragma: no cover - compiled
+def grid_geometry(P, nbrs, spacing_idx, perp_idx, perp_idx_nb, midpoint):  # pragma: no cover
     """Coupling weights ``(n_c,)`` and control areas ``(n,)`` of a grid net (Eq. 9) on P.
 
-    nbrs: ``(4, n)`` = u_minus, u_plus, v_minus, v_plus (-1 = missing).
+    nbrs: ``(4, n)`` = u_minus, u_plus, v_minus, v_plus (-1 = missing). ``midpoint``: the dual
+    length of a coupling is the mean of both nodes' dual lengths (grid_form="midpoint").
     """
     n = P.shape[0]
     S = np.empty((4, n))
@@ -114,7 +115,10 @@ def grid_geometry(P, nbrs, spacing_idx, perp_idx):  # pragma: no cover - compile
     pf = perp.reshape(-1)
     omega = np.empty(spacing_idx.size)
     for c in range(spacing_idx.size):
-        omega[c] = pf[perp_idx[c]] / Sf[spacing_idx[c]]
+        if midpoint:
+            omega[c] = 0.5 * (pf[perp_idx[c]] + pf[perp_idx_nb[c]]) / Sf[spacing_idx[c]]
+        else:
+            omega[c] = pf[perp_idx[c]] / Sf[spacing_idx[c]]
     return omega, area
 
 

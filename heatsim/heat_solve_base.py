@@ -40,14 +40,15 @@ class HeatSolve:
     weights : "cotan" | "clamped"
     refresh_tol : re-assembly threshold as a fraction of the mean edge length
     backend : "numba" (compiled kernels, default) | "numpy" (reference paths)
+    grid_form : "printed" (Eq. 9/10, default) | "midpoint" (grid nets; see heatsim.conduction)
     """
 
     kind = "base"
     default_refresh_tol = 0.0
-    _extra_options: tuple = ()
 
     def __init__(self, mesh, conductivity, capacity, supports, T0=0.0, anisotropy="conservative",
-                 geometry="current", weights="cotan", refresh_tol=None, backend="numba"):
+                 geometry="current", weights="cotan", refresh_tol=None, backend="numba",
+                 grid_form="printed"):
         if geometry not in ("current", "rest"):
             raise ParameterError(f"geometry: expected 'current' or 'rest', got {geometry!r}")
         T0 = float(T0)
@@ -66,7 +67,8 @@ class HeatSolve:
         self.geometry = geometry
         self.refresh_tol = tol
         self.anisotropy = anisotropy
-        self._asm = asm = OperatorAssembler(mesh, conductivity, anisotropy, weights, backend)
+        self._asm = asm = OperatorAssembler(mesh, conductivity, anisotropy, weights, backend,
+                                             grid_form)
         self.backend = asm.backend
         self.n = asm.n
         self._cap = check_capacity(capacity, asm.n)
@@ -148,8 +150,7 @@ class HeatSolve:
             data[dpos] += diag_shift
         nI = self._free.size
         A = sp.csc_matrix((data, indices, indptr), shape=(nI, nI))
-        symmetric = not self._asm.grid and self.anisotropy != "literal"
-        if symmetric:
+        if self._asm.symmetric:
             lu = splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                       options=dict(SymmetricMode=True))
         else:

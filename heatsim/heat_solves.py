@@ -257,7 +257,7 @@ HEAT_SOLVE_KINDS = {
     "relaxation": RelaxationHeatSolve,
 }
 
-_COMMON_OPTIONS = ("weights", "refresh_tol", "backend")
+_COMMON_OPTIONS = ("weights", "refresh_tol", "backend", "grid_form")
 _KIND_OPTIONS = {
     "steady": (),
     "implicit": (),
@@ -281,8 +281,8 @@ def make_heat_solve(kind, mesh, conductivity, capacity, supports, T0=0.0,
     anisotropy : "isotropic" | "conservative" | "literal"
     geometry : "current" | "rest"
     kind_options : ``weights`` ("cotan" | "clamped"), ``refresh_tol``, ``backend``
-        ("numba" | "numpy") (all kinds); explicit: ``safety``, ``on_large_dt``;
-        relaxation: ``sweeps``, ``method``, ``omega``.
+        ("numba" | "numpy"), ``grid_form`` ("printed" | "midpoint", grid nets) (all kinds);
+        explicit: ``safety``, ``on_large_dt``; relaxation: ``sweeps``, ``method``, ``omega``.
 
     Returns
     -------

@@ -139,21 +139,39 @@ def test_grid_and_triangle_nets_agree_on_a_plane():
 
 
 def test_grid_and_triangle_nets_on_a_curved_surface():
-    """On a sphere both nets share the ring nodes; the triangle net (Eq. 11) converges to Y_2^0
-    at about second order, the printed grid form (Eq. 9, chord spacings, no metric terms) does
-    not: its error stays O(1) under refinement (a property of Eq. 9 on a curved net)."""
+    """Sphere, Y_2^0, the same ring nodes: the triangle net (Eq. 11) and the grid net with
+    grid_form="midpoint" converge at about second order and agree with each other to
+    discretisation error; the printed grid form (Eq. 9: chord spacings, node dual length on
+    both faces, no metric term) does not converge: its error stays O(1) under refinement."""
     S = shapes.Superquadric(a=(1.0, 1.0, 1.0), eps=(1.0, 1.0))
-    e_grid, e_tri, h = [], [], []
+    err = {"printed": [], "midpoint": [], "tri": []}
+    gap, h = [], []
     for n_v in (10, 20, 40):
-        for m, out in ((shapes.superquadric_grid(S, 2 * n_v, n_v), e_grid),
-                       (shapes.superquadric_trimesh(S, 2 * n_v, n_v), e_tri)):
+        g = shapes.superquadric_grid(S, 2 * n_v, n_v)
+        t = shapes.superquadric_trimesh(S, 2 * n_v, n_v)
+        T = {}
+        for key, m, form in (("printed", g, "printed"), ("midpoint", g, "midpoint"),
+                             ("tri", t, "printed")):
             Y = 3.0 * m.points[:, 2] ** 2 - 1.0
-            s = make_heat_solve("steady", m, 1.0, 1.0, [0], T0=Y[0])
-            out.append(np.abs(s.advance(None, 6.0 * Y, None) - Y).max())
+            s = make_heat_solve("steady", m, 1.0, 1.0, [0], T0=Y[0], grid_form=form)
+            T[key] = s.advance(None, 6.0 * Y, None)[: g.n_nodes]
+            err[key].append(np.abs(T[key] - Y[: g.n_nodes]).max())
+        gap.append(np.abs(T["midpoint"] - T["tri"]).max())
         h.append(np.pi / n_v)
-    assert 1.7 < _rate(h, e_tri) < 2.2, e_tri
-    assert e_tri[-1] < 0.05  # measured 0.041
-    assert min(e_grid) > 1.0, e_grid  # measured ~14.9 at every level
+    assert 1.7 < _rate(h, err["tri"]) < 2.2, err
+    assert 1.6 < _rate(h, err["midpoint"]) < 2.2, err
+    assert err["tri"][-1] < 0.05  # measured 0.041
+    assert err["midpoint"][-1] < 0.04  # measured 0.031
+    assert 1.7 < _rate(h, gap) < 2.3, gap
+    assert gap[-1] < 0.015, gap  # measured 0.0132
+    assert min(err["printed"]) > 1.0, err  # measured ~14.9 at every level
+
+
+def test_grid_forms_coincide_on_a_flat_tensor_net():
+    g = _mapped_grid(9)
+    a = heat_operator(g, None, 0.4).K.toarray()
+    b = heat_operator(g, None, 0.4, grid_form="midpoint").K.toarray()
+    assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(a).max())
 
 
 # ------------------------------------------------------------------------ anisotropy forms
@@ -295,10 +313,11 @@ def test_isolated_node_is_a_mesh_error():
 
 # ------------------------------------------------------------------------- backends, bound
 @pytest.mark.parametrize("anisotropy", ["isotropic", "conservative", "literal"])
-@pytest.mark.parametrize("net", ["grid", "tri", "tri_clamped"])
+@pytest.mark.parametrize("net", ["grid", "grid_midpoint", "tri", "tri_clamped"])
 def test_numba_and_numpy_assembly_agree(net, anisotropy):
     rng = np.random.default_rng(5)
-    if net == "grid":
+    form = "midpoint" if net == "grid_midpoint" else "printed"
+    if net.startswith("grid"):
         m = shapes.superquadric_grid(n_u=12, n_v=8)
         k = rng.uniform(0.5, 2.0, (m.n_nodes, 2))
         weights = "cotan"
@@ -309,8 +328,8 @@ def test_numba_and_numpy_assembly_agree(net, anisotropy):
     if anisotropy == "isotropic":
         k = 0.7
     P = m.points + 0.05 * m.mean_edge_length() * rng.standard_normal(m.points.shape)
-    a1 = OperatorAssembler(m, k, anisotropy, weights, backend="numba")
-    a2 = OperatorAssembler(m, k, anisotropy, weights, backend="numpy")
+    a1 = OperatorAssembler(m, k, anisotropy, weights, backend="numba", grid_form=form)
+    a2 = OperatorAssembler(m, k, anisotropy, weights, backend="numpy", grid_form=form)
     d1, ar1, w1 = a1.assemble(P)
     d2, ar2, w2 = a2.assemble(P)
     assert_allclose(ar1, ar2, rtol=1e-12)
