@@ -53,7 +53,7 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
                          for _, f in data.values()])
     norm = mcolors.Normalize(float(np.min(fv)), float(np.max(fv)))
     size_cm = float(np.max(np.ptp(rest, axis=0))) / style.CM
-    arrow = 0.25 * size_cm
+    arrow = 0.18 * size_cm
 
     fig = style.figure(style.TWO_COLUMN, 3.9)
     grid = fig.add_gridspec(2, 5, width_ratios=[1, 1, 1, 1, 0.07], wspace=0.02, hspace=0.12,
@@ -76,9 +76,9 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
                            arrow)
     ax = fig.add_subplot(grid[1, 3])
     ax.set_axis_off()
-    note = ["isotropic superquadric", f"{len(rest)} nodes, size {size_cm:.3g} cm"]
+    note = ["isotropic superquadric", f"{len(rest)} nodes, {size_cm:.3g} cm across"]
     for direction, (row, _) in data.items():
-        note.append(f"{direction}: run {row['run_id']}")
+        note.append(f"{direction}: run {str(row['run_id'])[:8]}")
     if factor != 1:
         note.append(f"displacements drawn x {factor:g}")
     ax.text(0.0, 0.5, "\n".join(note), fontsize=7, va="center", transform=ax.transAxes)

@@ -34,12 +34,14 @@ PREFERRED_HEAT = "implicit"
 HEAT_LABEL = {"implicit": "transient heat", "steady": "steady heat", "": ""}
 FIGURES = {NAME: (
     "Fig. 4 redrawn: inhomogeneous conductivity, low-conductivity regions in red as in the "
-    "paper. Left: the plane (undeformed, then two views under a tensile force at the "
-    "centre); right: the superquadric (undeformed, two views deformed). Top row: the "
-    "literal anisotropic form (Eq. 10/12, laplacian of kT); second row: the conservative "
-    "form div(k grad T). Bottom: displacement magnitude against distance from the contact, "
-    "low-k nodes red; MODEL_SPEC F5 predicts the low-k region is shielded only in the "
-    "conservative form at steady state.")}
+    "paper. Left: the plane (undeformed, then two views under a force at the centre: "
+    "tensile in the paper, the stored direction is named in the panel); right: the "
+    "superquadric (undeformed, two views deformed). Top row: the literal anisotropic form "
+    "(Eq. 10/12, laplacian of kT); second row: the conservative form div(k grad T); both "
+    "with the heat solve named at the left. Bottom: |displacement| of each node (log "
+    "scale) against its distance from the contact, low-k nodes red, for transient and "
+    "steady heat; MODEL_SPEC F5 predicts that at steady state only the conservative form "
+    "keeps the low-k region undeformed.")}
 
 
 def low_conductivity(conductivity: np.ndarray) -> np.ndarray:
@@ -145,7 +147,8 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
                 ax = fig.add_subplot(top[r, c0 + 1 + j], projection="3d")
                 title = None
                 if r == 0:
-                    title = f"({next(letters)}) {what}" + (", side" if j else "")
+                    title = f"({next(letters)}) " + ("side view" if j else what + (
+                        f" (u x{factor[obj]:g})" if factor[obj] != 1 else ""))
                 sms[obj] = style.draw_surface(ax, P, f["faces"], f["temperature"],
                                               norm=norms[obj], highlight=low, view=view,
                                               title=title)
@@ -162,15 +165,13 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
         cax = fig.add_subplot(bars[0, 3 * o_i + 1: 3 * o_i + 3])
         cb = fig.colorbar(sms[obj], cax=cax, orientation="horizontal")
         label = f"{obj}: temperature T (SI, N/m)"
-        if factor[obj] != 1:
-            label += f"; displacements drawn x {factor[obj]:g}"
         cb.set_label(label, fontsize=7, labelpad=1)
         cb.ax.tick_params(labelsize=6, pad=1)
     panels = [(o, h) for o in objects for h in sorted(
         {h for (oo, h) in series if oo == o}, key=lambda h: (h != PREFERRED_HEAT, h))
         if set(series[(o, h)]) == set(FORMS)]
     bottom = fig.add_gridspec(1, max(len(panels), 1), wspace=0.3, left=0.08, right=0.99,
-                              top=0.31, bottom=0.075)
+                              top=0.31, bottom=0.105)
     # bottom row: |u| against distance from the contact, per form, low-k nodes red
     for p_i, (obj, heat) in enumerate(panels):
         ax = fig.add_subplot(bottom[0, p_i])
@@ -182,6 +183,7 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
             low = low_conductivity(f["conductivity"])
             for sel, colour, region in ((~low, "0.35", "normal k"),
                                         (low, style.LOW_K_COLOUR, "low k")):
+                sel = sel & (u > 0)  # log axis: supports (u = 0) left out
                 ax.scatter(d[sel], u[sel], s=5 if marker == "o" else 7, marker=marker,
                            facecolors="none" if marker == "o" else colour,
                            edgecolors=colour if marker == "o" else None, linewidths=0.5,
@@ -192,11 +194,15 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
         ax.set_title(f"({'ghij'[p_i]}) {obj}, {HEAT_LABEL.get(heat, heat)}", loc="left",
                      fontsize=7)
         ax.set_xlim(left=0)
-        ax.set_ylim(bottom=0)
-        ax.grid(alpha=0.25, lw=0.5)
+        ax.set_yscale("log")
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(max(lo, hi * 1e-7), hi)  # the far field of a narrow dimple is ~0
+        ax.grid(alpha=0.25, lw=0.5, which="major")
         ax.tick_params(labelsize=6)
         if p_i == 0:
-            ax.legend(fontsize=5.5, loc="upper right", handletextpad=0.1, borderaxespad=0.2)
+            fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=4,
+                       fontsize=6.5, bbox_to_anchor=(0.53, 0.0), handletextpad=0.2,
+                       columnspacing=1.2)
     fig.legend(handles=[Patch(facecolor=style.LOW_K_COLOUR, label="low conductivity")],
                loc="upper right", bbox_to_anchor=(0.995, 0.998), fontsize=7)
     prov = needs.provenance(displacement_factor=factor, forms=list(FORMS),

@@ -67,18 +67,23 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
         ramp, qs = split_quasi_static(needs.runs(rs, "any ok run"))
     # -- damping ramp curves, one per paper damping value
     ramp_curves = {}
+    quick = bool(rs.metadata.get("quick")) if rs is not None else False
     if rs is not None and len(ramp):
         g = np.array([scene_value(r, "damping", "damping") for _, r in ramp.iterrows()])
         for gamma in PAPER_DAMPINGS:
             hit = np.flatnonzero(np.isclose(g, gamma, rtol=1e-6))
             if not len(hit):
-                needs.missing.append(f"{rs.runs_path}: no ramp run with damping = {gamma:g} "
-                                     f"({_damping_units(ramp.iloc[0])})")
+                if not quick:  # a --quick sweep runs a subset of the dampings by design
+                    needs.missing.append(f"{rs.runs_path}: no ramp run with damping = "
+                                         f"{gamma:g} ({_damping_units(ramp.iloc[0])})")
                 continue
             row = ramp.iloc[hit[0]]
             c = needs.curve(rs, row, "hca")
             if c is not None:
                 ramp_curves[gamma] = c
+        if quick and not ramp_curves:
+            needs.missing.append(f"{rs.runs_path}: no ramp run with a damping of the paper "
+                                 f"({', '.join(f'{x:g}' for x in PAPER_DAMPINGS)})")
     elif rs is not None:
         needs.missing.append(f"{rs.runs_path}: no ok ramp run")
     # -- quasi-static HCA curve: in fig5 itself, else a separate set
@@ -116,18 +121,21 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
     ax1, ax2 = fig.subplots(1, 2)
     colours = style.damping_colours(PAPER_DAMPINGS)
     unit = _damping_units(ramp.iloc[0])
-    for gamma in PAPER_DAMPINGS:
+    dampings = [g for g in PAPER_DAMPINGS if g in ramp_curves]
+    g_lo, g_hi = dampings[0], dampings[-1]
+    for gamma in dampings:
         u, f = _to_paper(ramp_curves[gamma])
         ax1.plot(u, f, color=colours[gamma], label=f"{gamma:g}")
     ax1.legend(title=f"damping ({unit}),\nright to left", ncol=2, loc="lower right",
                title_fontsize=7, handlelength=1.5, columnspacing=0.8)
-    ax1.set_title("(a) force ramp, HCA", loc="left")
+    ax1.set_title("(a) force ramp, HCA" + (" (quick sweep)" if quick else ""), loc="left")
     # companion panel
-    for gamma, lab in ((PAPER_DAMPINGS[0], "ramp"), (PAPER_DAMPINGS[-1], None)):
+    for gamma in (g_lo, g_hi):
         u, f = _to_paper(ramp_curves[gamma])
         ax2.plot(u, f, color="0.7", lw=0.9,
-                 label=f"HCA ramp, damping {PAPER_DAMPINGS[0]:g} and {PAPER_DAMPINGS[-1]:g}"
-                 if lab else None)
+                 label=f"HCA ramp, damping {g_lo:g} and {g_hi:g}" if gamma == g_lo else None)
+        ax2.annotate(f"{gamma:g}", (u[-1], f[-1]), xytext=(2, -2), textcoords="offset points",
+                     fontsize=6, color="0.45", va="top")
     u, f = _to_paper(qs_curve)
     st = style.MODEL_STYLE["hca"]
     ax2.plot(u, f, color=st["color"], ls=st["linestyle"], label=st["label"],
@@ -137,7 +145,6 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
         u, f = _to_paper(c)
         ax2.plot(u, f, color=st["color"], ls=st["linestyle"], label=st["label"],
                  marker="." if len(u) < 15 else None)
-    ax2.legend(loc="lower right")
     ax2.set_title("(b) quasi-static HCA and FEM, same scene", loc="left")
     # F6 spread: displacement of each curve at the largest force all of them reach
     fmax = min(np.nanmax(_to_paper(c)[1]) for c in [*ramp_curves.values(), qs_curve])
@@ -146,10 +153,10 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
         u, f = _to_paper(c)
         order = np.argsort(f, kind="stable")
         at[key] = float(np.interp(fmax, f[order], u[order]))
-    g_lo, g_hi = PAPER_DAMPINGS[0], PAPER_DAMPINGS[-1]
-    ax2.text(0.03, 0.97, f"at {fmax:.3g} kgf: ramp u = {at[g_hi]:.3g}-{at[g_lo]:.3g} cm\n"
-             f"quasi-static u = {at['qs']:.3g} cm", transform=ax2.transAxes, va="top",
-             fontsize=7)
+    ax2.legend(loc="lower right", title_fontsize=6.5, alignment="left", frameon=True,
+               framealpha=0.9, edgecolor="none",
+               title=f"at {fmax:.3g} kgf: ramp u = {at[g_hi]:.3g} to {at[g_lo]:.3g} cm,\n"
+               f"quasi-static u = {at['qs']:.3g} cm")
     for ax in (ax1, ax2):
         ax.set_xlabel("contact displacement (cm)")
         ax.set_ylabel("force (kgf)")
@@ -158,7 +165,8 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
         ax.grid(alpha=0.25, lw=0.5)
     fig.tight_layout()
     scene = str(ramp.iloc[0].get("name", "fig5"))
-    prov = needs.provenance(scene_description=f"{scene}: HCA force ramp per damping value, "
+    prov = needs.provenance(quick=quick, dampings=dampings,
+                            scene_description=f"{scene}: HCA force ramp per damping value, "
                             "quasi-static run, FEM references",
                             displacement_at_common_force_cm={str(k): v for k, v in at.items()},
                             common_force_kgf=fmax)
