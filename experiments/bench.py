@@ -115,18 +115,19 @@ def _time_steps(model, n_steps, repeats):
     model.reset()
     for _ in range(min(20, n_steps)):
         model.step(force=F, dt=dt)
-    times = []
+    times, cpu = [], []
     tries = 0
     while len(times) < repeats and tries < 3 * repeats:
         tries += 1
         try:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             for _ in range(n_steps):
                 model.step(force=F, dt=dt)
             times.append((time.perf_counter() - t0) / n_steps)
+            cpu.append((time.process_time() - c0) / n_steps)
         except StabilityError:
             model.reset()
-    return statistics.median(times), dt
+    return statistics.median(times), statistics.median(cpu), dt
 
 
 def _steps_for(n_nodes, quick):
@@ -136,13 +137,16 @@ def _steps_for(n_nodes, quick):
 
 
 def fit_exponent(df: pd.DataFrame, n_min=4_000) -> pd.DataFrame:
-    """Log-log slope of seconds_per_step against n_nodes for n_nodes >= n_min, per
-    (heat_solve, closure)."""
+    """Log-log slope of the cost per step against n_nodes for n_nodes >= n_min, per
+    (heat_solve, closure): wall clock and CPU time."""
     rows = []
-    for (h, c), g in df[df.n_nodes >= n_min].groupby(["heat_solve", "closure"]):
+    d = df[(df.n_nodes >= 0.9 * n_min) & df.seconds_per_step.notna()]
+    for (h, c), g in d.groupby(["heat_solve", "closure"]):
         if g.n_nodes.nunique() >= 2:
             p = np.polyfit(np.log(g.n_nodes), np.log(g.seconds_per_step), 1)
-            rows.append({"heat_solve": h, "closure": c, "exponent": p[0],
+            q = np.polyfit(np.log(g.n_nodes), np.log(g.cpu_seconds_per_step), 1)
+            rows.append({"heat_solve": h, "closure": c, "exponent_wall": p[0],
+                         "exponent_cpu": q[0],
                          "n_range": f"{g.n_nodes.min()}-{g.n_nodes.max()}"})
     return pd.DataFrame(rows)
 
@@ -176,19 +180,20 @@ def run_bench(quick: bool = False, out: Path | str = Path("results/bench"),
 
     def record(heat, closure, mesh, model, n_steps, note=""):
         reps = repeats if mesh.n_nodes < 20_000 else 3
-        sps, dt = _time_steps(model, n_steps, reps)
+        sps, cps, dt = _time_steps(model, n_steps, reps)
         rows.append({"heat_solve": heat, "closure": closure,
                      "mesh": f"superquadric_trimesh(level={mesh_level(mesh)})",
                      "n_nodes": mesh.n_nodes, "n_edges": mesh.n_edges, "steps": n_steps,
                      "repeats": reps, "seconds_per_step": sps,
                      "ns_per_node": 1e9 * sps / mesh.n_nodes, "steps_per_second": 1.0 / sps,
+                     "cpu_seconds_per_step": cps,
                      "dt": dt, "backend": model.options.backend, "machine": machine,
                      "blas_threads": 1 if blas_pinned else "default",
                      "note": note})
         if progress:
             r = rows[-1]
             print(f"  {heat:>10s} {closure} N={r['n_nodes']:>7d}  {1e6 * sps:10.1f} us/step  "
-                  f"{r['ns_per_node']:8.1f} ns/node", flush=True)
+                  f"{r['ns_per_node']:8.1f} ns/node  (cpu {1e6 * cps:10.1f} us/step)", flush=True)
 
     meshes = {}
 
@@ -235,7 +240,8 @@ def run_bench(quick: bool = False, out: Path | str = Path("results/bench"),
     if progress:
         with pd.option_context("display.width", 200, "display.max_columns", 30):
             print(df[["heat_solve", "closure", "mesh", "n_nodes", "seconds_per_step",
-                      "ns_per_node", "steps_per_second"]].to_string(index=False))
+                      "ns_per_node", "steps_per_second", "cpu_seconds_per_step"]]
+                  .to_string(index=False))
         fit = fit_exponent(df)
         if len(fit):
             print("\nfitted exponent of seconds_per_step ~ N^p (N >= 4,000):")

@@ -17,11 +17,22 @@ import numpy as np
 from heatsim.closures import CLOSURES, make_closure
 from heatsim.errors import DriftWarning, ParameterError, StabilityError
 from heatsim.forces import ThermalForceKernel
-from heatsim.integrate import (DriftDetector, StabilityGuard, check_time_step,
-                               equilibrium_reached, fused_step, stable_time_step)
+from heatsim.integrate import (
+    DriftDetector,
+    StabilityGuard,
+    check_time_step,
+    equilibrium_reached,
+    fused_step,
+    stable_time_step,
+)
 from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.source import (contact_area, is_compressive, punch_stiffness, signed_source,
-                            source_magnitude)
+from heatsim.source import (
+    contact_area,
+    is_compressive,
+    punch_stiffness,
+    signed_source,
+    source_magnitude,
+)
 from heatsim.trajectory import Trajectory
 
 __all__ = ["HeatAnalogyModel"]

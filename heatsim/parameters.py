@@ -9,9 +9,10 @@ values or range, and the value given.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -62,7 +63,8 @@ class ModelParameters:
     T0 : float
         Dirichlet temperature on the supports (Eq. 3; §8.3, default 0).
     young, poisson : float
-        E in Pa and nu in [0, 0.5): rigid-punch stiffness K_H = 2 r_c E / (1 - nu^2) (Eq. 6-8, §4 A).
+        E in Pa and nu in [0, 0.5): rigid-punch stiffness K_H = 2 r_c E / (1 - nu^2)
+        (Eq. 6-8, §4 A).
     K_c : float or None
         Tether stiffness in N/m (closures A, T: kappa_i = K_c A_i / A_c); None means K_H (§4 A).
     contact_radius : float or None

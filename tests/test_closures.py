@@ -90,7 +90,8 @@ def test_E_springs_restore_and_settle():
     mdl = HeatAnalogyModel(mesh, sup, c, p, ModelOptions(closure="E", geometry="rest"))
     F = 0.002
     tr = mdl.simulate(StepHold(F, 20.0, direction=(1.0, 0.0, 0.0)))
-    assert tr.status == "ok" and tr.equilibrium
+    assert tr.status == "ok"
+    assert tr.equilibrium
     assert 0 < tr.displacement[-1] < F / 50.0
     assert_allclose(tr.bookkeeping["sum_free_g"], [F, 0, 0], atol=1e-6 * F * 81)
 

@@ -90,10 +90,12 @@ def test_F3_chain_steady_force_never_vanishes_and_L_drifts():
     mL = HeatAnalogyModel(mesh, sup, c, PARAMS, ModelOptions(closure="L", **opts))
     with pytest.warns(DriftWarning):
         trL = mL.simulate(StepHold(0.05, 0.3))
-    assert trL.drifting and not trL.equilibrium
+    assert trL.drifting
+    assert not trL.equilibrium
     mA = HeatAnalogyModel(mesh, sup, c, PARAMS, ModelOptions(closure="A", **opts))
     trA = mA.simulate(StepHold(0.05, 3.0))
-    assert not trA.drifting and trA.equilibrium
+    assert not trA.drifting
+    assert trA.equilibrium
 
 
 def test_F4_negative_stiffness_at_contact():

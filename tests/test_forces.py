@@ -5,9 +5,17 @@ import pytest
 import scipy.sparse as sp
 from numpy.testing import assert_allclose
 
-from heatsim.forces import (ThermalForceKernel, clamp_coefficients, edge_conductivity,
-                            saturate_temperature, signed_incidence, spring_forces,
-                            thermal_coefficients, thermal_forces, thermal_stiffness)
+from heatsim.forces import (
+    ThermalForceKernel,
+    clamp_coefficients,
+    edge_conductivity,
+    saturate_temperature,
+    signed_incidence,
+    spring_forces,
+    thermal_coefficients,
+    thermal_forces,
+    thermal_stiffness,
+)
 from heatsim.shapes import plane_trimesh, superquadric_trimesh
 
 
@@ -102,5 +110,5 @@ def test_numba_kernel_matches_numpy(anisotropy, weighted, sat):
         ker = ThermalForceKernel(mesh.edges, mesh.incidence, k, anisotropy, weights=w,
                                  T_sat=sat[0], f_max=sat[1], backend=backend)
         out.append((ker(T, P), ker(T, P, kappa=kappa, X=mesh.points), ker.stiffness(T, P)))
-    for a, b in zip(out[0], out[1]):
+    for a, b in zip(out[0], out[1], strict=True):
         assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())

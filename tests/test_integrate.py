@@ -5,10 +5,17 @@ import pytest
 from numpy.testing import assert_allclose
 
 from heatsim.errors import ParameterError, StabilityError, TimeStepError
-from heatsim.integrate import (DriftDetector, StabilityGuard, check_time_step,
-                               equilibrium_reached, forward_euler_step, fused_step,
-                               node_time_step_bounds, stable_time_step,
-                               symplectic_euler_step)
+from heatsim.integrate import (
+    DriftDetector,
+    StabilityGuard,
+    check_time_step,
+    equilibrium_reached,
+    forward_euler_step,
+    fused_step,
+    node_time_step_bounds,
+    stable_time_step,
+    symplectic_euler_step,
+)
 from heatsim.loads import StepHold
 from heatsim.model import HeatAnalogyModel
 from heatsim.parameters import ModelOptions, ModelParameters
@@ -77,7 +84,7 @@ def test_fused_step_numba_matches_numpy(symplectic):
         R, v2 = np.empty((n, 3)), np.empty(n)
         imax = fused_step(P, V, g, F, 7, inv_m, gam, 1e-3, pinned, X, symplectic, R, v2, backend)
         out.append((P, V, R, v2, imax))
-    for a, b in zip(out[0][:4], out[1][:4]):
+    for a, b in zip(out[0][:4], out[1][:4], strict=True):
         assert_allclose(a, b, rtol=1e-12, atol=1e-15)
     assert out[0][4] == out[1][4]
     assert_allclose(out[0][0][:5], X[:5], rtol=0)
@@ -100,7 +107,8 @@ def test_stable_time_step_speed_limit():
     V = np.zeros((3, 3))
     V[1, 0] = 10.0
     dt, node, which = stable_time_step(1.0, 10.0, 1.0, np.ones(3, bool), V=V, L_min=0.1)
-    assert which == "speed" and node == 1
+    assert which == "speed"
+    assert node == 1
     assert_allclose(dt, 0.1 * 0.1 / 10.0, rtol=1e-12)
 
 
@@ -132,7 +140,8 @@ def test_guard_nan_and_jump():
     V[2, 0] = 11.0
     with pytest.raises(StabilityError) as e:
         g.check_motion(5, V, 0.01)
-    assert e.value.step == 5 and e.value.node == 2
+    assert e.value.step == 5
+    assert e.value.node == 2
     V[2, 0] = np.nan
     with pytest.raises(StabilityError) as e:
         g.check_motion(6, V, 0.01)
@@ -164,11 +173,13 @@ def test_twice_the_bound_trips_the_runtime_guard():
     raw = dt / m0.options.safety
     with pytest.raises(StabilityError) as e:
         _small_model(dt=2 * raw, enforce_dt=False).simulate(StepHold(F, 200 * raw))
-    assert e.value.step is not None and e.value.step > 0
+    assert e.value.step is not None
+    assert e.value.step > 0
     assert e.value.node is not None
     tr = _small_model(dt=2 * raw, enforce_dt=False).simulate(StepHold(F, 200 * raw),
                                                                 on_instability="return")
-    assert tr.status == "unstable" and "step" in tr.message
+    assert tr.status == "unstable"
+    assert "step" in tr.message
 
 
 def test_explicit_stepping_bounded_over_1e5_steps():

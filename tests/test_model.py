@@ -30,7 +30,8 @@ def test_protocol_shapes():
     t = StepHold(0.3, 1.0, direction=(0, 0, 2))
     assert_allclose(t.at(0.5), [0, 0, 0.3], rtol=1e-14)
     d = DisplacementControl(rate=0.01, peak=0.002)
-    assert d.kind == "displacement" and d.duration == pytest.approx(0.2)
+    assert d.kind == "displacement"
+    assert d.duration == pytest.approx(0.2)
     with pytest.raises(ParameterError, match="rate"):
         ForceRamp(rate=-1.0, peak=1.0)
     with pytest.raises(ParameterError, match="direction"):
@@ -102,7 +103,8 @@ def test_haptic_step_api():
 def test_literal_closure_runs_to_t_end():
     tr = model("L", geometry="current", heat_options={"weights": "clamped"}).simulate(
         ForceRamp(rate=0.5, peak=0.02))
-    assert tr.status == "ok" and tr.times[-1] == pytest.approx(0.04)
+    assert tr.status == "ok"
+    assert tr.times[-1] == pytest.approx(0.04)
 
 
 def test_symplectic_and_grid_mesh():
@@ -111,7 +113,8 @@ def test_symplectic_and_grid_mesh():
     mdl = HeatAnalogyModel(mesh, mesh.boundary_nodes, c, PARAMS,
                            ModelOptions(integrator="symplectic_euler", geometry="rest"))
     tr = mdl.simulate(StepHold(0.05, 5.0))
-    assert tr.equilibrium and tr.displacement[-1] > 0
+    assert tr.equilibrium
+    assert tr.displacement[-1] > 0
     ref = model().simulate(StepHold(0.05, 5.0))
     assert tr.displacement[-1] == pytest.approx(ref.displacement[-1], rel=0.3)
 
@@ -123,8 +126,9 @@ def test_parameter_and_option_errors():
         ModelParameters(damping=-1.0)
     with pytest.raises(ParameterError, match=r"mass\[2\]"):
         ModelParameters(mass=[1.0, 1.0, 0.0])
-    for key, (allowed, section, _) in OPTION_TABLE.items():
-        assert section.startswith("§") and len(allowed) >= 2
+    for allowed, section, _ in OPTION_TABLE.values():
+        assert section.startswith("§")
+        assert len(allowed) >= 2
     mesh = plane_trimesh(n_x=5, n_y=5)
     sup = mesh.boundary_nodes
     with pytest.raises(ParameterError, match="contact: node 0 is a support"):

@@ -7,8 +7,8 @@ from numpy.testing import assert_allclose
 from heatsim.errors import ParameterError
 from heatsim.model import HeatAnalogyModel
 from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.shapes import plane_trimesh, centre_node
-from heatsim.source import (contact_area, punch_stiffness, signed_source, source_magnitude)
+from heatsim.shapes import centre_node, plane_trimesh
+from heatsim.source import contact_area, punch_stiffness, signed_source, source_magnitude
 
 
 def test_punch_stiffness():
