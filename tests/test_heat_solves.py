@@ -258,3 +258,45 @@ def test_bad_solve_options():
         make_heat_solve("implicit", t, 1.0, 1.0, B).advance(None, 0.0, 0.0)
     with pytest.raises(ParameterError, match="q"):
         make_heat_solve("steady", t, 1.0, 1.0, B).advance(None, np.ones(3), None)
+
+
+# ------------------------------------------------- time stepping on a discrete eigenvector
+@pytest.mark.parametrize("kind", ["explicit", "implicit"])
+def test_time_steps_on_a_discrete_eigenmode(kind):
+    """u = sin(pi x) sin(pi y) on a uniform net is an eigenvector of Eq. 9 with
+    -Lap_h u = lambda_h u, lambda_h = (8/h^2) sin^2(pi h/2). Forward Euler multiplies it by
+    (1 - dt k lambda_h / a) per step, backward Euler by 1/(1 + dt k lambda_h / a), exactly."""
+    n = 13
+    g = shapes.plane_grid(n, n, size=(1.0, 1.0))
+    h = 1.0 / (n - 1)
+    x, y = g.points[:, 0] + 0.5, g.points[:, 1] + 0.5
+    u = np.sin(np.pi * x) * np.sin(np.pi * y)
+    lam = 8.0 / h**2 * np.sin(np.pi * h / 2) ** 2
+    s = make_heat_solve(kind, g, K_COND, CAP, g.boundary_nodes)
+    s.reset(u)
+    dt = 0.7 * s.explicit_bound() if kind == "explicit" else 0.05
+    r = dt * K_COND * lam / CAP
+    factor = (1.0 - r) if kind == "explicit" else 1.0 / (1.0 + r)
+    for _ in range(10):
+        T = s.advance(None, 0.0, dt)
+    free = np.setdiff1d(np.arange(g.n_nodes), g.boundary_nodes)
+    assert_allclose(T[free], factor**10 * u[free], rtol=1e-10)
+    assert factor**10 < 0.9
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_clamped_weights_keep_the_maximum_principle(seed):
+    """Obtuse cushion mesh, random per-node k, q >= 0: with weights="clamped" (an M-matrix,
+    MODEL_SPEC §5, §6) the steady and explicit fields never fall below T0."""
+    m = shapes.superquadric_trimesh()
+    k = np.random.default_rng(seed).uniform(0.01, 1.0, m.n_nodes)
+    q = np.zeros(m.n_nodes)
+    q[shapes.top_node(m)] = 1.0
+    kw = dict(T0=T0, weights="clamped")
+    B = shapes.support_bottom(m)
+    T = make_heat_solve("steady", m, k, CAP, B, **kw).advance(None, q, None)
+    ex = make_heat_solve("explicit", m, k, CAP, B, **kw)
+    lows = [(ex.advance(None, q, 0.5 * ex.explicit_bound()) - T0).min() for _ in range(20)]
+    assert (T - T0).min() >= 0.0
+    assert min(lows) >= 0.0
+    assert T.max() > T0 + 1e-5  # rise ~1e-4 on the 5 cm cushion
