@@ -46,6 +46,8 @@ __all__ = [
     "pareto_front",
     "summarise",
     "budget_table",
+    "budget_markdown",
+    "report_section",
     "run_study",
 ]
 
@@ -214,6 +216,28 @@ def budget_markdown(summary: pd.DataFrame, budgets=BUDGETS) -> str:
         lines.append(f"| {_fmt_time(a['budget_s'])} | {a['config']} | {_pct(a['error'])} | "
                      f"{_fmt_time(a['time_update'])} | {b['config']} | {_pct(b['error'])} |")
     return "\n".join(lines)
+
+
+def report_section(results_dir="results") -> str:
+    """The ``## Speed against error`` section of results/REPORT.md, from
+    ``<results_dir>/pareto/summary.csv`` only ('' when the study has not been run)."""
+    path = Path(results_dir) / "pareto" / "summary.csv"
+    if not path.exists():
+        return ""
+    s = pd.read_csv(path)
+    lines = ["## Speed against error (results/pareto)", "",
+             "Error: mean relative RMS surface-displacement error over the validation scenes "
+             "against the finest SVK FEM (docs/SPEED_VS_ERROR.md). Update: from rest to the new "
+             "equilibrium (surface models) or one FEM solve.", "",
+             budget_markdown(s), "",
+             "| configuration | time per update | time per step | error (mean) | error (max) "
+             "| contact error | front |", "|---|---|---|---|---|---|---|"]
+    for _, r in s.iterrows():
+        lines.append(f"| {r['config']} | {_fmt_time(r['time_update'])} | "
+                     f"{_fmt_time(r['time_step'])} | {_pct(r['error'])} | "
+                     f"{_pct(r['error_max'])} | {_pct(r['contact_error'])} | "
+                     f"{'yes' if str(r['front']).lower() in ('true', '1') else ''} |")
+    return "\n".join(lines) + "\n"
 
 
 def _pct(x) -> str:
@@ -480,10 +504,34 @@ def _metadata(quick, ref_level, refs, cals, wall, repeats) -> dict:
         "quick": quick, "reference_level": ref_level, "repeats": repeats,
         "wall_time_s": wall, "git_commit": commit,
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                    "python": platform.python_version()},
+                    "python": platform.python_version(),
+                    "load_average_at_end": list(os.getloadavg())},
         "references": {k: r.meta for k, r in refs.items()},
         "calibrations": {k: {"name": v.get("name"), "parameters": v.get("parameters")}
                          for k, v in cals.items()},
         "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
 
+
+def main(argv=None) -> int:
+    """``python -m experiments.pareto [--quick] [--out DIR]``: run the study, print the
+    summary and the budget table."""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m experiments.pareto")
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out", default="results/pareto")
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args(argv)
+    summary = run_study(args.out, quick=args.quick, progress=not args.no_progress)
+    cols = ["config", "time_update", "time_step", "time_curve", "error", "error_max",
+            "contact_error", "curve_error", "front"]
+    with pd.option_context("display.width", 200, "display.max_columns", 20):
+        print(summary[cols].to_string(index=False))
+    print()
+    print(budget_markdown(summary))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

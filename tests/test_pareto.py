@@ -86,3 +86,12 @@ def test_figure_reports_missing_results(tmp_path):
 
     with pytest.raises(MissingResults, match="summary.csv"):
         fig.draw(tmp_path, tmp_path / "out")
+
+
+def test_report_section_from_summary_file(tmp_path):
+    assert PA.report_section(tmp_path) == ""
+    (tmp_path / "pareto").mkdir()
+    PA.summarise(_rows()).to_csv(tmp_path / "pareto" / "summary.csv", index=False)
+    text = PA.report_section(tmp_path)
+    assert text.startswith("## Speed against error")
+    assert "| 10 ms | mid | 20.5 %" in text and "| slow | 500 ms |" in text
