@@ -307,10 +307,11 @@ class HeatAnalogyModel:
         P, V = self.P, self.V
         F_mag = math.sqrt(float(F_vec @ F_vec))
         closure = self.closure
-        if target is None and closure.kinematic_contact:
-            new = closure.contact_target(F_vec, F_mag)
-            target_velocity = (new - P[c]) / dt
-            target = new
+        if closure.kinematic_contact:
+            new = closure.contact_target(F_vec, F_mag)  # also sets the closure's S_H, F_hat
+            if target is None:
+                target_velocity = (new - P[c]) / dt
+                target = new
         self._q[c] = closure.source(F_vec, F_mag, P, V)
         T = self.heat.advance(self.X if self.force_geometry_rest else P, self._q, dt)
         self.T = T

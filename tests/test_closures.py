@@ -130,3 +130,20 @@ def test_W_source_is_power():
     assert mdl.closure.source(F, 0.1, mdl.X, V) == 0.0
     with pytest.raises(ParameterError, match="heat"):
         ModelOptions(closure="W", heat="steady")
+
+
+def test_T_under_displacement_control_matches_force_control():
+    """T driven by the contact displacement u gives the same field as the force K_H u."""
+    from heatsim.loads import DisplacementControl
+
+    mesh, sup, c = plane()
+    mdl = HeatAnalogyModel(mesh, sup, c, PARAMS, ModelOptions(closure="T"))
+    u = 2e-4
+    trd = mdl.simulate(DisplacementControl(rate=1e-3, peak=u, hold=5.0))
+    trf = HeatAnalogyModel(mesh, sup, c, PARAMS, ModelOptions(closure="T")).simulate(
+        StepHold(mdl.K_H * u, 5.0))
+    assert trd.equilibrium
+    assert trf.equilibrium
+    scale = np.abs(trf.final_displacement).max()
+    assert scale > 0
+    assert_allclose(trd.final_displacement, trf.final_displacement, atol=1e-4 * scale)

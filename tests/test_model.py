@@ -165,3 +165,19 @@ def test_vtu_and_xdmf_export_round_trip(tmp_path):
         r.read_points_cells()
         times = [r.read_data(k)[0] for k in range(r.num_steps)]
     assert_allclose(sorted(times), sorted(tr.positions), rtol=1e-12)
+
+
+@pytest.mark.parametrize("closure", ["A", "L", "E"])
+def test_numba_and_numpy_backends_give_the_same_run(closure):
+    """The fused numba kernels and the numpy reference path agree over a whole run."""
+    runs = []
+    for backend in ("numba", "numpy"):
+        mdl = model(closure, backend=backend, geometry="current",
+                    heat_options={"weights": "clamped"})
+        runs.append(mdl.simulate(ForceRamp(rate=1.0, peak=0.02)))
+    a, b = runs
+    assert a.n_steps == b.n_steps
+    scale = np.abs(a.final_displacement).max()
+    assert scale > 0
+    assert_allclose(a.final_positions, b.final_positions, rtol=1e-12, atol=1e-12 * scale)
+    assert_allclose(a.displacement, b.displacement, rtol=1e-10, atol=1e-12 * scale)
