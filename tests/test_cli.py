@@ -48,7 +48,7 @@ def test_run_validation_superquadric_quick(tmp_path, capsys):
               "metric.hca.nonlinearity", "time.setup", "time.solve", "time.per_step"):
         assert np.isfinite(runs[m].iloc[0]), m
     curves = pd.read_csv(out / "curves.csv")
-    assert set(curves["model"]) == {"hca", "fem_linear", "fem_svk"}
+    assert set(curves["model"]) == {"hca", "mass_spring", "fem_linear", "fem_svk"}
     assert (curves["run_id"] == rid).all()
     meta = json.loads((out / "metadata.json").read_text())
     assert set(meta) >= {"git", "versions", "command", "date", "sweep_hash"}
