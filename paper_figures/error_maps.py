@@ -72,9 +72,11 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
     factor = min(style.magnification(f["rest_points"], f["points"]) for _, f in data)
 
     n = len(data)
-    fig = style.figure(style.TWO_COLUMN, 1.45 * len(models) + 0.55)
+    fig = style.figure(max(style.ONE_COLUMN, min(style.TWO_COLUMN, 1.6 * n + 1.4)),
+                       1.45 * len(models) + 0.65)
     grid = fig.add_gridspec(len(models), n + 1, width_ratios=[1] * n + [0.06],
-                            wspace=0.02, hspace=0.08, left=0.05, right=0.92, top=0.86,
+                            wspace=0.02, hspace=0.08, left=0.3 / fig.get_figwidth(),
+                            right=1 - 0.6 / fig.get_figwidth(), top=0.84,
                             bottom=0.03)
     sm = None
     for j, (row, f) in enumerate(data):
@@ -93,14 +95,14 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
                       fontsize=6)
             style.mark_contact(ax, P[f["contact"]], int(load_direction(row)[2]), 0.2 * size)
     for i, m in enumerate(models):
-        y = 0.86 - (i + 0.5) * (0.86 - 0.03) / len(models)
-        fig.text(0.02, y, style.MODEL_STYLE[m]["label"], rotation=90, va="center",
-                 ha="center", fontsize=8)
+        y = 0.84 - (i + 0.5) * (0.84 - 0.03) / len(models)
+        fig.text(0.12 / fig.get_figwidth(), y, style.MODEL_STYLE[m]["label"], rotation=90,
+                 va="center", ha="center", fontsize=8)
     cb = fig.colorbar(sm, cax=fig.add_subplot(grid[:, n]))
-    cb.set_label("|u_HCA - u_FEM| / |u_FEM(contact)| (%)")
+    cb.set_label("|u_HCA - u_FEM| / FEM contact displacement (%)", fontsize=7)
     note = "HCA surface drawn deformed" + (f", displacements x {factor:g}" if factor != 1
                                            else "")
-    fig.suptitle(f"Displacement error against FEM ({note})", fontsize=8, y=0.98)
+    fig.suptitle(f"Displacement error against FEM\n({note})", fontsize=7.5, y=0.99)
     prov = needs.provenance(displacement_factor=factor, fem_models=models,
                             closures=[_closure_of(r) for r, _ in data])
     return style.save(fig, out_dir, NAME, prov, FIGURES[NAME])

@@ -94,15 +94,24 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
         ("metric.", "time.")) and c not in (gcol, kcol)]
     others = [c for c in params if runs[c].astype(str).nunique() > 1]
 
+    # status of every stored run per cell, for the cells without an ok value
+    every = rs.runs.copy()
+    every["_g"] = [scene_value(r, "damping", "damping") for _, r in every.iterrows()]
+    every["_k"] = [scene_value(r, "conductivity", "conductivity") for _, r in every.iterrows()]
+    status = {(g, k): "/".join(sorted(set(map(str, grp["status"]))))
+              for (g, k), grp in every.groupby(["_g", "_k"])}
     tables = {}
     for m in models:
         col = error_column(runs, m)
         vals = pd.to_numeric(runs[col], errors="coerce") * (
             100.0 if col.endswith(("disp_rms", "disp_rel_rms", "curve_l2")) else 1.0)
-        tables[m] = (col, runs.assign(_v=vals).pivot_table(index="_g", columns="_k",
-                                                           values="_v", aggfunc="mean"))
+        table = every.assign(_v=np.nan)
+        table.loc[runs.index, "_v"] = vals
+        tables[m] = (col, table.pivot_table(index="_g", columns="_k", values="_v",
+                                            aggfunc="mean", dropna=False))
     vmax = max(float(np.nanmax(t.to_numpy())) for _, t in tables.values())
     vmin = min(float(np.nanmin(t.to_numpy())) for _, t in tables.values())
+    vmin = min(vmin, 0.0)  # errors start at 0: a narrow range must not look like a wide one
     fig = style.figure(style.TWO_COLUMN if len(models) > 1 else style.ONE_COLUMN, 2.7,
                        layout="constrained")
     axes = np.atleast_1d(fig.subplots(1, len(models)))
@@ -123,6 +132,9 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
                 if np.isfinite(v):
                     ax.text(j, i, f"{v:.3g}", ha="center", va="center", fontsize=6,
                             color="black" if v > mid else "white")
+                else:  # no ok run (or no metric) in this cell: say why
+                    ax.text(j, i, status.get((t.index[i], t.columns[j]), "no run"),
+                            ha="center", va="center", fontsize=6, color="0.3")
     cb = fig.colorbar(im, ax=list(axes), fraction=0.04, pad=0.01)
     cb.set_label("displacement error against FEM (%)")
     if others:

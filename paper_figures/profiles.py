@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -25,15 +26,15 @@ __all__ = ["FIGURES", "CANDIDATES", "FEM_KEYS", "geodesic_distance", "load_direc
 
 NAME = "profiles"
 #: result-set names tried first for the closure comparison
-CANDIDATES = ("closures", "validation", "fem_compare", "compare")
+CANDIDATES = ("closures", "validation_superquadric", "validation_plate", "validation")
 FEM_KEYS = {"fem_linear": "fem_linear_displacement", "fem_svk": "fem_svk_displacement"}
 N_BINS = 14
 FIGURES = {NAME: (
     "Surface displacement against geodesic distance from the contact node, for each HCA "
     "closure and the linear and SVK FEM references of the same scene: (a) the component "
     "along the load, (b) the tangential component, (c) the load component normalised by "
-    "its value at the contact, on log-log axes (decay law). Lines: median in distance bins; "
-    "dots: nodes.")}
+    "its value at the contact, on log-log axes (decay law). Lines: the contact node, then "
+    "the median in distance bins; dots: nodes (HCA).")}
 
 
 def geodesic_distance(points: np.ndarray, faces: np.ndarray, source: int) -> np.ndarray:
@@ -98,16 +99,17 @@ def _one_scene(runs: pd.DataFrame) -> pd.DataFrame:
 def closure_runs(needs: Needs, what: str) -> tuple[ResultSet | None, pd.DataFrame]:
     """The result set and runs (one per closure, same scene otherwise) of the comparison.
 
-    Tries :data:`CANDIDATES` first, then every results set; keeps the set with the most
-    closures whose fields carry an FEM displacement. Records what is missing.
+    Looks at :data:`CANDIDATES`, then every results set; keeps the set with the most
+    closures whose fields carry an FEM displacement, then the most FEM references, then the
+    earliest candidate. Records what is missing.
     """
     root = needs.results_dir
     names = list(CANDIDATES)
     if root.is_dir():
         names += sorted(p.name for p in root.iterdir() if p.is_dir() and p.name != "golden"
                         and p.name not in CANDIDATES)
-    best, best_runs = None, pd.DataFrame()
-    for name in names:
+    best, best_runs, best_score = None, pd.DataFrame(), None
+    for rank, name in enumerate(names):
         rs = ResultSet(root / name)
         if not rs.exists:
             continue
@@ -118,15 +120,16 @@ def closure_runs(needs: Needs, what: str) -> tuple[ResultSet | None, pd.DataFram
         if not len(runs):
             continue
         fem_keys = set(FEM_KEYS.values())
-        has_fem = [bool(_fields_keys(rs, str(r)) & fem_keys) for r in runs["run_id"]]
-        runs = runs[np.asarray(has_fem, dtype=bool)]
+        n_fem = np.array([len(_fields_keys(rs, str(r)) & fem_keys) for r in runs["run_id"]])
+        runs = runs[n_fem > 0]
         if not len(runs):
             continue
         runs = _one_scene(runs)
         ccol = [c for c in runs.columns if str(c).endswith("closure")][0]
         runs = runs.sort_values("run_id").drop_duplicates(ccol)
-        if runs[ccol].nunique() > (best_runs[ccol].nunique() if len(best_runs) else 0):
-            best, best_runs = rs, runs
+        score = (runs[ccol].nunique(), int(n_fem.max()), -rank)
+        if best_score is None or score > best_score:
+            best, best_runs, best_score = rs, runs, score
     if best is None:
         first = needs.result_set(CANDIDATES[0], curves=False)
         if first is not None:
@@ -199,19 +202,23 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
                 ax.scatter(dist[free], v[free], s=1.5, color=kw["color"], alpha=0.25,
                            linewidths=0)
             m, med = _binned(dist[free], v[free], edges)
-            ax.plot(m, med, label=label, **kw)
-        ref = a[c] if abs(a[c]) > 0 else np.max(np.abs(a))
-        m, med = _binned(dist[free], a[free] / ref, edges)
+            # the contact node itself starts each line, at distance 0
+            ax.plot(np.r_[0.0, m], np.r_[v[c], med], label=label, **kw)
+        ref = abs(a[c]) if abs(a[c]) > 0 else np.max(np.abs(a))
+        m, med = _binned(dist[free], np.abs(a[free]) / ref, edges)
         pos = (m > 0) & (med > 0)
         axes[2].loglog(m[pos], med[pos], label=label, **kw)
     axes[0].set_ylabel("displacement along the load (cm)")
     axes[1].set_ylabel("tangential displacement (cm)")
-    axes[2].set_ylabel("along-load displacement / contact value")
+    axes[2].set_ylabel("|along-load u| / contact value")
     lo, hi = axes[2].get_ylim()
     axes[2].set_ylim(max(lo, 1e-4), min(hi, 2.0))
+    axes[2].xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    axes[2].xaxis.set_minor_formatter(NullFormatter())
+    axes[2].xaxis.set_major_formatter(ScalarFormatter())
     titles = ("(a) along the load", "(b) tangential", "(c) decay (log-log)")
     for ax, t in zip(axes, titles, strict=True):
-        ax.set_xlabel("geodesic distance from contact (cm)")
+        ax.set_xlabel("geodesic distance (cm)")
         ax.set_title(t, loc="left")
         ax.grid(alpha=0.25, lw=0.5, which="both")
     axes[0].legend(fontsize=6, loc="upper right")
