@@ -1,0 +1,55 @@
+"""Small shared fixtures of the hard-case catalogue (docs/HARD_CASES.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from heatsim.parameters import ModelParameters
+from heatsim.shapes import centre_node, plane_trimesh
+
+#: A small, quickly settling parameter set (SI): m / gamma = 2 ms.
+PARAMS = ModelParameters(mass=1e-3, damping=0.5, conductivity=0.4)
+
+#: A tiny plate scene (7 x 7 triangle net, closure A, step load, no FEM): a real run in < 1 s.
+TINY_SCENE = """\
+name = "tiny"
+[geometry]
+shape = "plane"
+mesh = "triangle"
+size = [0.1, 0.1]
+n_u = 7
+n_v = 7
+[supports]
+kind = "border"
+[contact]
+kind = "centre"
+[load]
+control = "force"
+protocol = "step"
+peak = 0.02
+hold = 0.05
+[model]
+closure = "A"
+heat = "steady"
+geometry = "rest"
+mass = 0.001
+damping = 1.0
+snapshots = 0
+"""
+
+
+@pytest.fixture(scope="module")
+def plate():
+    """(mesh, supports, contact) of a 7 x 7 plane triangle net, border supported."""
+    mesh = plane_trimesh(n_x=7, n_y=7, size=(0.1, 0.1))
+    return mesh, mesh.boundary_nodes, centre_node(mesh)
+
+
+@pytest.fixture
+def tiny_scene(tmp_path) -> Path:
+    """A valid tiny scene file in tmp_path."""
+    p = tmp_path / "tiny.toml"
+    p.write_text(TINY_SCENE)
+    return p
