@@ -28,6 +28,8 @@ NAME = "profiles"
 #: result-set names tried first for the closure comparison
 CANDIDATES = ("closures", "validation_superquadric", "validation_plate", "validation")
 FEM_KEYS = {"fem_linear": "fem_linear_displacement", "fem_svk": "fem_svk_displacement"}
+#: optional field of the mass-spring baseline, drawn when a run stores it
+BASELINE_KEY = "mass_spring_displacement"
 N_BINS = 14
 FIGURES = {NAME: (
     "Surface displacement against geodesic distance from the contact node, for each HCA "
@@ -188,7 +190,7 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
         st = style.CLOSURE_STYLE.get(cl, {"color": "0.3", "marker": ".", "label": cl})
         series.append((st["label"], f["points"] - f["rest_points"],
                        dict(color=st["color"], ls="-", marker=st["marker"], ms=2.5)))
-    for model, key in FEM_KEYS.items():
+    for model, key in {**FEM_KEYS, "mass_spring": BASELINE_KEY}.items():
         u = next((f[key] for _, f in data if key in f), None)
         if u is None:
             continue
