@@ -1,4 +1,4 @@
-"""The ``heatsim`` command: run, sweep, check, figures, bench, reproduce.
+"""The ``heatsim`` command: run, sweep, check, figures, bench, calibrate, reproduce.
 
 Exit status: 0 success, 1 a failed check (or a failed single run), 2 bad input (one line on
 stderr, nothing written), 130 interrupted (finished runs are kept; rerun to resume).
@@ -88,6 +88,17 @@ def build_parser() -> argparse.ArgumentParser:
                    "(default: paper_figures/out)")
     p = sub.add_parser("bench", help="speed benchmarks", description="Time the model's "
                        "stepping and the FEM solves; writes bench.csv.")
+    _add_common(p)
+    p = sub.add_parser("calibrate", help="fit closure parameters to an SVK reference",
+                       description="Calibrate the free parameters of each closure against "
+                       "the St Venant-Kirchhoff reference of a scene or sweep "
+                       "(experiments.calibration); writes results/calibration/*.json.")
+    p.add_argument("scene", help="scene or sweep file (TOML)")
+    p.add_argument("--closure", action="append", metavar="C",
+                   help="closure to calibrate (repeatable; default: the scene's)")
+    p.add_argument("--reference-level", type=int, metavar="N",
+                   help="FEM surface refinement level of the reference")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_common(p)
     p = sub.add_parser("reproduce", help="compute every result and draw every figure",
                        description="Run every shipped sweep and scene, draw the figures, "
@@ -205,6 +216,21 @@ def _cmd_bench(args) -> int:
     return 0
 
 
+def _cmd_calibrate(args) -> int:
+    from experiments.calibration import calibrate_command
+
+    if not Path(args.scene).exists():
+        raise FileNotFoundError(f"scene or sweep file not found: {args.scene}")
+    records = calibrate_command(args.scene, quick=args.quick, out=args.out,
+                                closures=args.closure, progress=not args.no_progress,
+                                reference_level=args.reference_level)
+    for rec in records:
+        scalars = {k: v for k, v in rec.items() if isinstance(v, (int, float, str))}
+        print(", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
+                        for k, v in scalars.items()))
+    return 0
+
+
 def _cmd_reproduce(args) -> int:
     from experiments.report import reproduce
 
@@ -213,7 +239,8 @@ def _cmd_reproduce(args) -> int:
 
 
 _COMMANDS = {"run": _cmd_run, "sweep": _cmd_sweep, "check": _cmd_check,
-             "figures": _cmd_figures, "bench": _cmd_bench, "reproduce": _cmd_reproduce}
+             "figures": _cmd_figures, "bench": _cmd_bench, "calibrate": _cmd_calibrate,
+             "reproduce": _cmd_reproduce}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,4 +1,5 @@
-"""``heatsim reproduce``: run every shipped sweep and scene, draw the figures, write REPORT.md.
+"""``heatsim reproduce``: run every shipped sweep and scene (and the speed-against-error study
+of experiments.pareto when present), draw the figures, write REPORT.md.
 
 :func:`write_report` builds results/REPORT.md from the results tables only (one section per
 results directory: status counts and the main metrics); its content is meant to be refined.
@@ -49,7 +50,7 @@ def write_report(results_dir: str | os.PathLike = "results", path=None,
         parts += [figures_note, ""]
     for runs_csv in sorted(root.glob("*/runs.csv")):
         name = runs_csv.parent.name
-        if name == "golden":
+        if name in ("golden", "pareto"):
             continue
         runs = pd.read_csv(runs_csv)
         parts += [f"## {name}", ""]
@@ -68,6 +69,14 @@ def write_report(results_dir: str | os.PathLike = "results", path=None,
             parts.append(f"- {r['run_id']} {r['status']}: {str(r['message'])[:300]}")
         if len(failed):
             parts.append("")
+    try:
+        from experiments.pareto import report_section
+    except ImportError:
+        report_section = None
+    if report_section is not None:
+        sec = report_section(root)
+        if sec:
+            parts += [sec, ""]
     root.mkdir(parents=True, exist_ok=True)
     atomic_write_text(path, "\n".join(parts) + "\n")
     return path
@@ -119,6 +128,12 @@ def reproduce(quick: bool = False, workers: int = 1, dask=None, out="results",
     for sw in sweeps + singles:
         runs = run_sweep(sw, out / sw.name, workers=workers, dask=dask, progress=progress)
         print(f"== {sw.name}\n{summary_table(runs, sw.axes)}")
+    try:  # the speed-against-error study (experiments.pareto), when present
+        from experiments.pareto import run_study
+    except ImportError:
+        run_study = None
+    if run_study is not None:
+        run_study(out / "pareto", quick=quick, progress=progress)
     note = draw_figures(out, None if str(out) == "results" else out / "figures")
     report = write_report(out, figures_note=note)
     print(f"report: {report}")

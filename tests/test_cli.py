@@ -17,7 +17,7 @@ SCENE = str(SHIPPED_SCENES / "validation_superquadric.toml")
 
 
 @pytest.mark.parametrize("cmd", [[], ["run"], ["sweep"], ["check"], ["figures"], ["bench"],
-                                 ["reproduce"]])
+                                 ["calibrate"], ["reproduce"]])
 def test_help_exits_zero(cmd, capsys):
     assert main([*cmd, "--help"]) == 0
     assert "usage: heatsim" in capsys.readouterr().out

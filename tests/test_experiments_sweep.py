@@ -213,3 +213,25 @@ def test_serial_pool_and_dask_give_identical_tables(tmp_path):
     runs.loc[i, "metric.x"] += 1e-9
     with pytest.raises(AssertionError):
         pd.testing.assert_frame_equal(runs, ref_runs, check_exact=True)
+
+
+def test_variants_cross_the_grid_and_extra_runs_are_added(tmp_path):
+    extra = ('[[variant]]\n\n[[variant]]\n"model.conductivity" = 0.8\n'
+             '[[extra]]\n"model.damping" = 7.0\n"model.conductivity" = 0.1\n')
+    (tmp_path / "base.toml").write_text(BASE)
+    p = tmp_path / "sw.toml"
+    p.write_text(f'scene = "base.toml"\n[grid]\n"model.damping" = [1, 2]\n{extra}')
+    sw = load_sweep(p)
+    got = [(s["model.damping"], s["model.conductivity"]) for s in sw.scenes]
+    assert got == [(1.0, 0.4), (2.0, 0.4), (1.0, 0.8), (2.0, 0.8), (7.0, 0.1)]
+
+
+def test_report_lists_every_results_directory(tmp_path):
+    from experiments.report import write_report
+
+    p = _write(tmp_path, '"model.damping" = [2, 9]')
+    run_sweep(load_sweep(p), tmp_path / "res" / "sw", run_fn=fake_run, progress=False)
+    path = write_report(tmp_path / "res", figures_note="(no figures)")
+    text = path.read_text()
+    assert "## sw" in text and "failed: 1, ok: 1" in text and "fake failure" in text
+    assert "(no figures)" in text
