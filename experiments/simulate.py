@@ -145,6 +145,7 @@ def simulate_scene(scene: Scene) -> RunResult:
                                     outs, row, caught)
         if baseline is not None:
             curves.append(baseline[0])
+            fields["mass_spring_displacement"] = np.asarray(baseline[1])
     if status != "failed":
         for kind in scene["references.models"]:
             key = f"fem_{kind}"

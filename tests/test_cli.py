@@ -58,6 +58,7 @@ def test_run_validation_superquadric_quick(tmp_path, capsys):
     assert f["conductivity"].shape == (n,) and f["faces"].shape[1] == 3
     assert f["fem_linear_displacement"].shape == (n, 3)
     assert f["fem_svk_displacement"].shape == (n, 3)
+    assert f["mass_spring_displacement"].shape == (n, 3)
     assert int(f["contact"]) not in set(f["supports"].tolist())
     assert "results in" in capsys.readouterr().out
 
