@@ -90,7 +90,9 @@ def quantities(row: dict, curves: pd.DataFrame) -> dict:
 
 def default_tolerance(quantity: str) -> tuple[float, float]:
     """(atol, rtol) for a new quantity: exact for counts and flags, else rtol 1e-6."""
-    exact = ("n_steps", "newton_iterations", "equilibrium", "drifting", "n_nodes")
+    if quantity.endswith("newton_iterations"):
+        return 0.0, 1.0  # a solver cost, not a result: up to a factor 2 passes
+    exact = ("n_steps", "equilibrium", "drifting", "n_nodes")
     if quantity.endswith(exact) or quantity.startswith("status"):
         return 0.0, 0.0
     if "displacement" in quantity:
