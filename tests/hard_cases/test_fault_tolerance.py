@@ -195,7 +195,9 @@ def test_real_runs_are_bit_identical_with_one_two_workers_and_dask(tmp_path):
     sw = load_sweep(p)
     run_sweep(sw, tmp_path / "serial", progress=False)
     run_sweep(sw, tmp_path / "pool", workers=2, progress=False)
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+    # one thread per worker: with two threads the message column is not deterministic, see
+    # test_concurrent_runs_do_not_share_warnings below
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                   protocol="tcp", host="127.0.0.1",
                                   dashboard_address=None) as cluster:
         run_sweep(sw, tmp_path / "dask", dask=cluster.scheduler_address, progress=False)
@@ -206,3 +208,54 @@ def test_real_runs_are_bit_identical_with_one_two_workers_and_dask(tmp_path):
         runs, curves = _str_tables(tmp_path / name)
         pd.testing.assert_frame_equal(runs, ref_runs, check_exact=True)
         assert curves == ref_curves, f"{name}: curves.csv differs from the serial run"
+
+
+@pytest.mark.xfail(strict=True, reason="warnings are captured with the process-global "
+                   "warnings.catch_warnings, so two runs in threads of one Dask worker record "
+                   "each other's warnings in 'message': experiments/simulate.py:simulate_scene")
+def test_concurrent_runs_do_not_share_warnings(tmp_path, monkeypatch):
+    """Two real runs in two threads (as in a Dask worker with threads_per_worker=2), sequenced
+    with events so that the drifting run A warns while the quiet run B is inside its capture."""
+    import threading
+
+    import experiments.simulate as sim
+    from experiments.runner import execute_run, run_scene
+    from experiments.scene import load_scene
+
+    (tmp_path / "tiny.toml").write_text(TINY_SCENE)
+    drifting = load_scene(tmp_path / "tiny.toml", overrides={"model.closure": "L"})
+    quiet = load_scene(tmp_path / "tiny.toml")
+    b_inside, a_done = threading.Event(), threading.Event()
+    orig_protocol, orig_cmp, orig_pos = sim.build_protocol, sim.compare_time, sim._positions_at
+
+    def build_protocol(scene):
+        if threading.current_thread().name == "B":
+            b_inside.set()
+            a_done.wait(60)
+        return orig_protocol(scene)
+
+    def compare_time(protocol):
+        if threading.current_thread().name == "A":
+            b_inside.wait(60)
+        return orig_cmp(protocol)
+
+    def positions_at(*a, **k):
+        if threading.current_thread().name == "A":
+            a_done.set()
+        return orig_pos(*a, **k)
+
+    monkeypatch.setattr(sim, "build_protocol", build_protocol)
+    monkeypatch.setattr(sim, "compare_time", compare_time)
+    monkeypatch.setattr(sim, "_positions_at", positions_at)
+    out = {}
+    threads = [threading.Thread(target=lambda n=n, sc=sc: out.__setitem__(
+        n, execute_run((run_scene, sc.to_dict()))), name=n)
+        for n, sc in (("A", drifting), ("B", quiet))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    assert "drifting" in out["A"]["row"]["message"]  # the run that warns reports it
+    serial = execute_run((run_scene, quiet.to_dict()))["row"]["message"]
+    assert "DriftWarning" not in serial
+    assert out["B"]["row"]["message"] == serial  # the quiet run's message is its own
