@@ -116,18 +116,22 @@ def _time_steps(model, n_steps, repeats):
     for _ in range(min(20, n_steps)):
         model.step(force=F, dt=dt)
     times, cpu = [], []
-    tries = 0
+    tries = trips = 0
     while len(times) < repeats and tries < 3 * repeats:
         tries += 1
+        done = 0
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
-            t0, c0 = time.perf_counter(), time.process_time()
             for _ in range(n_steps):
                 model.step(force=F, dt=dt)
-            times.append((time.perf_counter() - t0) / n_steps)
-            cpu.append((time.process_time() - c0) / n_steps)
-        except StabilityError:
+                done += 1
+        except StabilityError:  # L drifts until faces invert: keep the steps done, restart
+            trips += 1
             model.reset()
-    return statistics.median(times), statistics.median(cpu), dt
+        if done:
+            times.append((time.perf_counter() - t0) / done)
+            cpu.append((time.process_time() - c0) / done)
+    return statistics.median(times), statistics.median(cpu), dt, trips
 
 
 def _steps_for(n_nodes, quick):
@@ -180,7 +184,7 @@ def run_bench(quick: bool = False, out: Path | str = Path("results/bench"),
 
     def record(heat, closure, mesh, model, n_steps, note=""):
         reps = repeats if mesh.n_nodes < 20_000 else 3
-        sps, cps, dt = _time_steps(model, n_steps, reps)
+        sps, cps, dt, trips = _time_steps(model, n_steps, reps)
         rows.append({"heat_solve": heat, "closure": closure,
                      "mesh": f"superquadric_trimesh(level={mesh_level(mesh)})",
                      "n_nodes": mesh.n_nodes, "n_edges": mesh.n_edges, "steps": n_steps,
@@ -188,7 +192,7 @@ def run_bench(quick: bool = False, out: Path | str = Path("results/bench"),
                      "ns_per_node": 1e9 * sps / mesh.n_nodes, "steps_per_second": 1.0 / sps,
                      "cpu_seconds_per_step": cps,
                      "dt": dt, "backend": model.options.backend, "machine": machine,
-                     "blas_threads": 1 if blas_pinned else "default",
+                     "blas_threads": 1 if blas_pinned else "default", "guard_trips": trips,
                      "note": note})
         if progress:
             r = rows[-1]

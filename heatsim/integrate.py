@@ -217,6 +217,31 @@ def equilibrium_reached(residual: np.ndarray, V: np.ndarray, dt: float, free: np
     return not (v2.size and float(np.sqrt(v2.max())) * dt > motion_tol * L_bar)
 
 
+def _first_inverted_py(P, faces, n0):
+    """First face whose normal turned against its rest normal (n_t . n_t0 < 0), or -1."""
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        u0, u1, u2 = P[b, 0] - P[a, 0], P[b, 1] - P[a, 1], P[b, 2] - P[a, 2]
+        v0, v1, v2 = P[c, 0] - P[a, 0], P[c, 1] - P[a, 1], P[c, 2] - P[a, 2]
+        d = ((u1 * v2 - u2 * v1) * n0[f, 0] + (u2 * v0 - u0 * v2) * n0[f, 1]
+             + (u0 * v1 - u1 * v0) * n0[f, 2])
+        if d < 0.0:
+            return f
+    return -1
+
+
+_first_inverted_numba = None if njit is None else njit(cache=True, nogil=True)(
+    _first_inverted_py)
+
+
+def _face_normals(P, faces):
+    a = P[faces[:, 1]] - P[faces[:, 0]]
+    b = P[faces[:, 2]] - P[faces[:, 0]]
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+                     a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+
+
 class StabilityGuard:
     """Runtime guards of §5/§6: NaN/Inf, a node moving more than an edge length in one step,
     inverted faces (n_t . n_t0 < 0), kinetic-energy growth. Raises StabilityError(step, node).
@@ -241,8 +266,15 @@ class StabilityGuard:
         self._Ek_prev = None
 
     def _normals(self, P):
-        f = self.faces
-        return np.cross(P[f[:, 1]] - P[f[:, 0]], P[f[:, 2]] - P[f[:, 0]])
+        return _face_normals(P, self.faces)
+
+    def first_inverted(self, P) -> int:
+        """Index of the first inverted face (n_t . n_t0 < 0), or -1."""
+        if _first_inverted_numba is not None:
+            return int(_first_inverted_numba(P, self.faces, self.n0))
+        dots = np.einsum("ij,ij->i", self._normals(P), self.n0)
+        bad = np.flatnonzero(dots < 0)
+        return int(bad[0]) if bad.size else -1
 
     def check_motion(self, step, V, dt, v2=None, imax=None):
         """NaN/Inf and |V_i| dt > L_min (a node jumping an edge length). Every step.
@@ -271,14 +303,13 @@ class StabilityGuard:
         """Inverted faces and kinetic-energy growth (every guard_every steps). Growth counts
         only above the floor 1/2 sum m (1e-3 L_min/dt)^2 (a load change after a rest phase
         multiplies a tiny energy by a large factor legitimately)."""
-        if not np.all(np.isfinite(P)):
+        if not np.isfinite(P.sum()):
             node = int(np.flatnonzero(~np.isfinite(P).all(axis=1))[0])
             raise StabilityError(f"non-finite position at node {node}, step {step}",
                                  step=step, node=node)
         if self.faces is not None:
-            dots = np.einsum("ij,ij->i", self._normals(P), self.n0)
-            if np.any(dots < 0):
-                face = int(np.flatnonzero(dots < 0)[0])
+            face = self.first_inverted(P)
+            if face >= 0:
                 node = int(self.faces[face, 0])
                 raise StabilityError(
                     f"face {face} (nodes {self.faces[face].tolist()}) inverted at step {step} "

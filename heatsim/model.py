@@ -301,11 +301,12 @@ class HeatAnalogyModel:
                         self.options.integrator, self.options.safety)
 
     # ----------------------------------------------------------------------- one step
-    def _advance(self, F_vec, dt, target=None, target_velocity=None):
+    def _advance(self, F_vec, dt, target=None, target_velocity=None, F_mag=None):
         """One step of Eq. 20-22 (force control, or kinematic contact when `target` given)."""
         c = self.contact
         P, V = self.P, self.V
-        F_mag = math.sqrt(float(F_vec @ F_vec))
+        if F_mag is None:
+            F_mag = math.sqrt(float(F_vec @ F_vec))
         closure = self.closure
         if closure.kinematic_contact:
             new = closure.contact_target(F_vec, F_mag)  # also sets the closure's S_H, F_hat
@@ -351,11 +352,11 @@ class HeatAnalogyModel:
         if probe is not None:
             probe = np.asarray(probe, float).reshape(3)
             u = probe - self.X[c]
-            u_mag = float(np.linalg.norm(u))
+            u_mag = math.sqrt(float(u @ u))
             F_vec = self.K_H * u
         else:
-            F_vec = np.asarray(force, float).reshape(3)
-        F_mag = float(np.linalg.norm(F_vec))
+            F_vec = np.asarray(force, dtype=float).reshape(3)
+        F_mag = math.sqrt(float(F_vec @ F_vec))
         if dt is None:
             key = (F_mag,)
             if self._dt_cache is None or self._dt_cache[0] != key:
@@ -367,8 +368,11 @@ class HeatAnalogyModel:
             self._advance(F_vec if u_mag > 0 else np.zeros(3), dt, target=probe,
                           target_velocity=vel)
         else:
-            self._advance(F_vec, dt)
-        self.guard.check_motion(self.n_steps, self.V, dt, self._v2, self._imax)
+            self._advance(F_vec, dt, F_mag=F_mag)
+        step = self.n_steps
+        self.guard.check_motion(step, self.V, dt, self._v2, self._imax)
+        if step % self.options.guard_every == 0:
+            self.guard.check_state(step, self.P, self._v2, dt)
         return self.reaction.copy()
 
     # ----------------------------------------------------------------------- simulate
