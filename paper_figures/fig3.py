@@ -15,7 +15,7 @@ import numpy as np
 from matplotlib import colors as mcolors
 
 from paper_figures import style
-from paper_figures.io import Needs
+from paper_figures.io import Needs, scene_value
 
 __all__ = ["FIGURES", "draw", "COMPRESSIVE_VIEWS", "TENSILE_VIEWS"]
 
@@ -76,7 +76,15 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
                            arrow)
     ax = fig.add_subplot(grid[1, 3])
     ax.set_axis_off()
+    row_c = data["compressive"][0]
+    L, F = str(row_c.get("units.length", "m")), str(row_c.get("units.force", "N"))
     note = ["isotropic superquadric", f"{len(rest)} nodes, {size_cm:.3g} cm across"]
+    try:
+        k = scene_value(row_c, "conductivity", "conductivity")
+        g = scene_value(row_c, "damping", "damping")
+        note += [f"conductivity {k:.3g} {L}$^2$", f"damping {g:.3g} {F} s/{L}"]
+    except (KeyError, ValueError):
+        pass
     for direction, (row, _) in data.items():
         note.append(f"{direction}: run {str(row['run_id'])[:8]}")
     if factor != 1:
