@@ -638,6 +638,7 @@ class FusedStepper:
         self._hg = np.zeros(n)
         self._zero3 = np.zeros(3)
         self.stats = dict(calls=0, steps=0, refreshes=0, unit_solves=0)
+        self._P_seen = self._ref_seen = None
         self._all_nodes = np.arange(n, dtype=np.int64)
         self._all_edges = np.arange(len(kern.edges), dtype=np.int64)
         self.region = None
@@ -779,7 +780,12 @@ class FusedStepper:
         out = self._out
         while done_total < n_steps:
             P, V = m.P, m.V
-            self._refresh(P)
+            if P is not self._P_seen or out[1] == _REFRESH or heat._P_ref is not self._ref_seen:
+                # the kernel tracks the motion since the last assembly (flag _REFRESH), so
+                # the O(N) test of the heat solve runs only when it may trigger
+                self._refresh(P)
+                self._P_seen, self._ref_seen = P, heat._P_ref
+                out[1] = _OK
             q = m.closure.source(F, F_mag, P, V)
             hg, n_sub = self._heat_arrays(dt)
             u = self._unit_response(P) if steady else self._u
