@@ -78,16 +78,19 @@ def _case(level: int, n_layers: int, order: int, repeats: int) -> dict:
 def run_fem_bench(quick: bool) -> pd.DataFrame:
     """Benchmark table, one row per (mesh, order); see the module docstring.
 
-    ``quick=True``: the level-0 superquadric with 2 layers only, 3 repeats, no load curve
-    (about 15 s). ``quick=False``: level 0 and level 1 surfaces, 5 repeats, plus the 20-step
-    SVK load curve on the reference discretisation (column ``seconds_svk_20_steps``).
+    ``quick=True``: the level-0 superquadric (402 surface nodes) with 2 layers (3200 tets),
+    P1 and P2, 3 repeats, no load curve. ``quick=False`` adds 3 layers (5600 tets, P1 and P2)
+    and the level-1 surface (1602 nodes, 12800 tets, P1), 5 repeats, and the 20-step SVK
+    load curve on the reference discretisation (column ``seconds_svk_20_steps``).
     Columns: model, order, level, n_layers, n_surface, n_tets, n_dofs, solver,
     seconds_linear_assembly, seconds_linear_solve, seconds_svk_setup,
     seconds_newton_iteration, repeats, seconds_svk_20_steps, newton_iterations_20_steps.
     """
-    sizes = [(0, 2)] if quick else [(0, 2), (1, 2)]
+    cases = [(0, 2, 1), (0, 2, 2)]
+    if not quick:
+        cases += [(0, 3, 1), (0, 3, 2), (1, 2, 1)]
     repeats = 3 if quick else 5
-    rows = [_case(level, layers, order, repeats) for level, layers in sizes for order in (1, 2)]
+    rows = [_case(level, layers, order, repeats) for level, layers, order in cases]
     df = pd.DataFrame(rows)
     df["seconds_svk_20_steps"] = np.nan
     df["newton_iterations_20_steps"] = np.nan

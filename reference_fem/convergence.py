@@ -32,7 +32,7 @@ __all__ = ["REFERENCE", "reference_solid", "manufactured_errors", "superquadric_
 
 #: The reference discretisation of the experiments (chosen by :func:`superquadric_study`):
 #: the HCA surface net itself, ``n_layers`` radial node layers, P2 tetrahedra.
-REFERENCE = {"n_layers": 3, "grading": 1.0, "order": 2}
+REFERENCE = {"n_layers": 3, "grading": 2.0, "order": 2}
 
 _C = np.array([1.0, -0.5, 0.25])  # amplitude directions of the manufactured field (m)
 
@@ -100,7 +100,7 @@ def manufactured_errors(order: int, cells=(2, 4, 8), material=Material(1.0, 0.3)
 
         @skfem.Functional
         def l2(w):
-            return ((w["uh"].value - _exact(w.x)) ** 2).sum(axis=0)
+            return ((w["uh"] - _exact(w.x)) ** 2).sum(axis=0)
 
         @skfem.Functional
         def h1(w):

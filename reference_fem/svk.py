@@ -87,7 +87,7 @@ class _Linear:
     def _cg(self, b):
         x, code = spla.cg(self._Kff, b, rtol=CG_RTOL, maxiter=1000, M=self._ml.aspreconditioner())
         if code != 0:  # an indefinite tangent near a limit point: fall back to LU
-            x = spla.spsolve(self._Kff.tocsc(), b)
+            x = direct_factor(self._Kff).solve(b)
         return x
 
 
