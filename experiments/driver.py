@@ -118,8 +118,8 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
         for rid, res in ex.map_unordered(execute_run, tasks):
             if isinstance(res, WorkerLost):
                 counts["lost"] += 1
-                print(f"heatsim: run {rid} not finished: {res} (rerun to resume)",
-                      file=sys.stderr)
+                if counts["lost"] == 1:
+                    print(f"heatsim: run {rid} not finished: {res}", file=sys.stderr)
                 continue
             curves = pd.DataFrame(res["curves"])
             store.write_record(rid, res["row"], curves, res["fields"])
@@ -132,6 +132,9 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
         ex.close()
         if bar is not None:
             bar.close()
+        if counts["lost"]:
+            print(f"heatsim: {counts['lost']} run(s) not finished (a worker died); rerun to "
+                  "resume", file=sys.stderr)
         runs, _ = store.consolidate({s.run_id for s in sweep.scenes})
         meta["finished"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
         meta["counts"] = counts
