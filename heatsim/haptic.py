@@ -72,6 +72,7 @@ class HapticSession:
         self._backend = backend
         self.probe = self.X_c.copy()
         self._times = []
+        self._cpu = []
         self._substeps = []
         self.n_updates = 0
 
@@ -86,6 +87,7 @@ class HapticSession:
         """Advance by one device frame of dt_frame (s) with the contact at `probe_position`
         (m, (3,)) at its end; returns the contact force F_c (N, (3,)) (render -F_c)."""
         t0 = time.perf_counter()
+        c0 = time.thread_time()
         m = self.model
         c = m.contact
         p_new = np.asarray(probe_position, dtype=float).reshape(3)
@@ -116,6 +118,7 @@ class HapticSession:
                     f"face {f} (nodes {self._faces[f].tolist()}) inverted at update "
                     f"{self.n_updates} (n_t . n_t0 < 0, MODEL_SPEC §6)", step=m.n_steps,
                     node=int(self._faces[f, 0]))
+        self._cpu.append(time.thread_time() - c0)
         self._times.append(time.perf_counter() - t0)
         self._substeps.append(n_sub)
         return reaction
@@ -127,19 +130,29 @@ class HapticSession:
         return np.asarray(self._times)
 
     @property
+    def cpu_times(self) -> np.ndarray:
+        """Thread CPU time of every update so far (s): the cost without scheduler waits."""
+        return np.asarray(self._cpu)
+
+    @property
     def substeps(self) -> np.ndarray:
         """Sub-steps of every update so far."""
         return np.asarray(self._substeps, dtype=np.int64)
 
     def summary(self, dt_frame: float = 1e-3, skip: int = 0) -> dict:
         """Timing of the updates after the first `skip`: median, 99th percentile and worst
-        update (s), the compute-limited rate 1/mean (Hz), and the frames over the deadline."""
+        update (s), the compute-limited rate 1/mean (Hz) and the frames over the deadline, in
+        wall time and (``cpu_*``) in thread CPU time."""
         t = self.update_times[skip:]
         if t.size == 0:
             raise ParameterError("summary: no updates recorded (after skip)")
+        cpu = self.cpu_times[skip:]
         return dict(n_updates=int(t.size), median_s=float(np.median(t)),
                     p99_s=float(np.percentile(t, 99)), worst_s=float(t.max()),
                     rate_hz=float(1.0 / t.mean()), deadline_misses=int((t > dt_frame).sum()),
+                    cpu_median_s=float(np.median(cpu)), cpu_p99_s=float(np.percentile(cpu, 99)),
+                    cpu_worst_s=float(cpu.max()), cpu_rate_hz=float(1.0 / cpu.mean()),
+                    cpu_deadline_misses=int((cpu > dt_frame).sum()),
                     substeps_mean=float(self.substeps[skip:].mean()), dt=self.dt)
 
 
