@@ -9,8 +9,7 @@
 
 from experiments.driver import collect_metadata, run_sweep, summary_table
 from experiments.golden import check_golden, update_golden
-from experiments.metrics import (curve_l2_error, field_errors, nonlinearity_index,
-                                 stiffness_ratio)
+from experiments.metrics import curve_l2_error, field_errors, nonlinearity_index, stiffness_ratio
 from experiments.report import reproduce, write_report
 from experiments.runner import RunResult, execute_run, run_scene
 from experiments.scene import Scene, load_scene

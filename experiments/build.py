@@ -7,10 +7,10 @@ This is the one place that knows both the scene keys (docs/SCENES.md) and the li
 from __future__ import annotations
 
 import numpy as np
-from heatsim.errors import SceneError
 
 from experiments.scene import Scene
 from experiments.schema import AUTO
+from heatsim.errors import SceneError
 
 __all__ = [
     "resolution",

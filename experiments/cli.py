@@ -10,10 +10,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from heatsim.errors import HeatsimError
-
 from experiments.scene import load_scene, tomllib
 from experiments.sweep import Sweep, file_hash, load_sweep
+from heatsim.errors import HeatsimError
 
 __all__ = ["main", "build_parser", "REPO_ROOT", "SHIPPED_SWEEPS", "SHIPPED_SCENES"]
 
@@ -203,16 +202,19 @@ def _cmd_bench(args) -> int:
               file=sys.stderr)
         return 1
     out = _out_dir(args, "bench")
-    if run_bench is not None:
+    if run_bench is not None:  # prints its own table
         frames.append(run_bench(args.quick, out).assign(suite="model"))
     if run_fem_bench is not None:
-        frames.append(run_fem_bench(args.quick).assign(suite="fem"))
+        fem = run_fem_bench(args.quick)
+        with pd.option_context("display.width", 200, "display.max_columns", 30):
+            print(fem.to_string(index=False))
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_csv(out / "fem.csv", fem)
+        frames.append(fem.assign(suite="fem"))
     df = pd.concat(frames, ignore_index=True)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_csv(out / "bench.csv", df)
-    with pd.option_context("display.width", 200, "display.max_columns", 30):
-        print(df.to_string(index=False))
-    print(f"results in {out / 'bench.csv'}")
+    print(f"results in {out} (bench.csv: every suite, one row per case)")
     return 0
 
 

@@ -27,10 +27,10 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from heatsim.errors import SceneError
 
 from experiments.scene import load_scene, read_toml
 from experiments.store import atomic_write_csv
+from heatsim.errors import SceneError
 
 __all__ = ["GOLDEN_DIR", "GoldenCase", "CheckReport", "load_cases", "quantities",
            "default_tolerance", "check_golden", "update_golden", "CURVE_FRACTIONS"]
@@ -240,7 +240,7 @@ def update_golden(gdir=GOLDEN_DIR, cases=None, run_fn=None, out=None) -> list[Pa
             old = _read_reference(path)
             if set(_COLUMNS) <= set(old.columns):
                 tol = {q: (float(a), float(r)) for q, a, r in
-                       zip(old["quantity"], old["atol"], old["rtol"])}
+                       zip(old["quantity"], old["atol"], old["rtol"], strict=False)}
         row, curves = _run_case(case, run_fn, out)
         new = quantities(row, curves)
         recs = []

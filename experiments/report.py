@@ -94,7 +94,7 @@ def draw_figures(results_dir, fig_dir=None) -> str:
         Path(__file__).resolve().parent.parent / "paper_figures" / "out")
     drawn = draw_all(str(results_dir), str(fig_dir), strict=False)
     lines = [f"Figures drawn into `{fig_dir}`:", ""]
-    for name, png, caption in figure_index(fig_dir):
+    for _name, png, caption in figure_index(fig_dir):
         lines.append(f"- `{png.name}`: {caption}")
     missing = getattr(drawn, "missing", None)
     if missing is not None:

@@ -15,7 +15,8 @@ from typing import Any
 
 from heatsim.errors import SceneError
 
-__all__ = ["Field", "SCHEMA", "SECTIONS", "validate_value", "unknown_key_message", "schema_markdown"]
+__all__ = ["Field", "SCHEMA", "SECTIONS", "validate_value", "unknown_key_message",
+           "schema_markdown"]
 
 AUTO = "auto"
 

@@ -5,7 +5,8 @@ linear and/or SVK references at the peak load, and returns a RunResult with
 
 - row: ``status`` (of the HCA run: ok, unstable, failed), ``status.fem_<kind>`` (ok or
   failed: a reference that cannot be solved, e.g. SVK past its limit point, is reported
-  there and in the message, and the HCA result is kept), ``metric.hca.*`` (contact displacement at the peak, peak force, steps, dt, nonlinearity
+  there and in the message, and the HCA result is kept), ``metric.hca.*`` (contact
+  displacement at the peak, peak force, steps, dt, nonlinearity
   index, equilibrium/drift flags), ``metric.fem_<kind>.*`` (field RMS/max error, curve L2
   error, stiffness ratio, nonlinearity, contact displacement, Newton iterations) and
   ``time.*`` (setup, solve, per_step, fem_<kind>) wall times;
@@ -23,8 +24,14 @@ import numpy as np
 import pandas as pd
 
 from experiments import metrics as M
-from experiments.build import (build_contact, build_model, build_protocol, build_solid,
-                               build_supports, fem_surface, load_direction)
+from experiments.build import (
+    build_model,
+    build_protocol,
+    build_solid,
+    build_supports,
+    fem_surface,
+    load_direction,
+)
 from experiments.runner import RunResult
 from experiments.scene import Scene
 

@@ -33,10 +33,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from heatsim.errors import SceneError
 
 from experiments.scene import Scene, load_scene, read_toml
 from experiments.schema import SCHEMA, unknown_key_message
+from heatsim.errors import SceneError
 
 __all__ = ["Sweep", "load_sweep", "expand_axis", "expand_grid", "file_hash"]
 
@@ -148,8 +148,10 @@ def expand_grid(axes: Mapping[str, list], mode: str = "product") -> list[dict]:
         if len(lengths) != 1:
             raise SceneError("mode = 'zip' needs grid axes of equal length, got "
                              + ", ".join(f"{k}: {len(axes[k])}" for k in keys))
-        return [dict(zip(keys, vals)) for vals in zip(*(axes[k] for k in keys))]
-    return [dict(zip(keys, vals)) for vals in itertools.product(*(axes[k] for k in keys))]
+        cols = zip(*(axes[k] for k in keys), strict=True)
+        return [dict(zip(keys, vals, strict=True)) for vals in cols]
+    prod = itertools.product(*(axes[k] for k in keys))
+    return [dict(zip(keys, vals, strict=True)) for vals in prod]
 
 
 def load_sweep(path: str | os.PathLike, quick: bool = False) -> Sweep:

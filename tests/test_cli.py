@@ -39,7 +39,8 @@ def test_run_validation_superquadric_quick(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", SCENE, "--quick", "--out", str(out), "--no-progress"]) == 0
     runs = pd.read_csv(out / "runs.csv")
-    assert len(runs) == 1 and runs["status"].iloc[0] == "ok"
+    assert len(runs) == 1
+    assert runs["status"].iloc[0] == "ok"
     rid = runs["run_id"].iloc[0]
     for key in ("model.damping", "geometry.mesh", "references.models", "material.E"):
         assert key in runs.columns
@@ -54,8 +55,10 @@ def test_run_validation_superquadric_quick(tmp_path, capsys):
     assert set(meta) >= {"git", "versions", "command", "date", "sweep_hash"}
     f = np.load(out / "fields" / f"{rid}.npz")
     n = f["rest_points"].shape[0]
-    assert f["points"].shape == (n, 3) and f["temperature"].shape == (n,)
-    assert f["conductivity"].shape == (n,) and f["faces"].shape[1] == 3
+    assert f["points"].shape == (n, 3)
+    assert f["temperature"].shape == (n,)
+    assert f["conductivity"].shape == (n,)
+    assert f["faces"].shape[1] == 3
     assert f["fem_linear_displacement"].shape == (n, 3)
     assert f["fem_svk_displacement"].shape == (n, 3)
     assert f["mass_spring_displacement"].shape == (n, 3)
@@ -69,7 +72,8 @@ def test_bad_scene_exits_two_with_one_line_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(bad), "--out", str(out)]) == 2
     line = _one_line_error(capsys)
-    assert "model.dampng" in line and "did you mean 'model.damping'" in line
+    assert "model.dampng" in line
+    assert "did you mean 'model.damping'" in line
     assert str(bad) in line
     assert not out.exists()
 
@@ -93,7 +97,9 @@ def test_bad_sweep_point_exits_two_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["sweep", str(sw), "--out", str(out)]) == 2
     line = _one_line_error(capsys)
-    assert "model.mass" in line and "-1.0" in line and "(0, inf)" in line
+    assert "model.mass" in line
+    assert "-1.0" in line
+    assert "(0, inf)" in line
     assert not out.exists()
 
 
@@ -133,7 +139,8 @@ def test_check_exit_status_zero_then_one_on_a_changed_reference(tmp_path, capsys
     ref.to_csv(path, index=False)
     assert main(["check", "--golden", str(d)]) == 1
     out = capsys.readouterr().out
-    assert "FAILED" in out and "metric.hca.peak_force" in out
+    assert "FAILED" in out
+    assert "metric.hca.peak_force" in out
 
 
 def test_check_unknown_case_is_bad_input(capsys):

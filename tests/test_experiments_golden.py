@@ -31,7 +31,8 @@ def test_every_case_has_a_reference_file_with_tolerances():
     for c in cases:
         ref = pd.read_csv(GOLDEN_DIR / f"{c.name}.csv")
         assert list(ref.columns) == ["quantity", "value", "atol", "rtol"]
-        assert (ref["atol"] >= 0).all() and (ref["rtol"] >= 0).all()
+        assert (ref["atol"] >= 0).all()
+        assert (ref["rtol"] >= 0).all()
         assert (ref.loc[ref["quantity"] == "status", "value"] == "ok").all()
 
 
@@ -61,13 +62,15 @@ def test_check_fails_on_a_perturbed_model(gdir, monkeypatch):
     assert not rep.passed
     worst = max(rep.deviations, key=lambda d: d.ratio)
     assert worst.ratio > 10
-    assert "worst deviations" in rep.text() and "FAILED" in rep.text()
+    assert "worst deviations" in rep.text()
+    assert "FAILED" in rep.text()
 
 
 def test_check_fails_on_a_missing_reference_file(gdir):
     (gdir / f"{CASE}.csv").unlink()
     rep = check_golden(gdir)
-    assert not rep.passed and "missing" in rep.text()
+    assert not rep.passed
+    assert "missing" in rep.text()
 
 
 def test_check_fails_on_a_missing_column_or_quantity(gdir):
@@ -75,10 +78,12 @@ def test_check_fails_on_a_missing_column_or_quantity(gdir):
     ref = pd.read_csv(path, dtype=str, keep_default_na=False)
     ref.drop(columns=["rtol"]).to_csv(path, index=False)
     rep = check_golden(gdir)
-    assert not rep.passed and "rtol" in rep.text()
+    assert not rep.passed
+    assert "rtol" in rep.text()
     ref[ref["quantity"] != "metric.hca.n_steps"].to_csv(path, index=False)
     rep = check_golden(gdir)
-    assert not rep.passed and "metric.hca.n_steps" in rep.text()
+    assert not rep.passed
+    assert "metric.hca.n_steps" in rep.text()
 
 
 def test_update_rewrites_values_and_keeps_tolerances(gdir):
@@ -92,5 +97,6 @@ def test_update_rewrites_values_and_keeps_tolerances(gdir):
     update_golden(gdir)
     new = pd.read_csv(path)
     row = new[new["quantity"] == "metric.hca.contact_displacement"].iloc[0]
-    assert row["rtol"] == 0.5 and abs(float(row["value"]) - 1.0) > 0.1
+    assert row["rtol"] == 0.5
+    assert abs(float(row["value"]) - 1.0) > 0.1
     assert check_golden(gdir).passed

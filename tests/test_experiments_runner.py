@@ -27,9 +27,11 @@ def test_fig5_scene_has_400_mass_points_and_seed_units():
 def test_fig3_scene_is_the_papers_setting():
     sc = load_scene(SHIPPED_SCENES / "fig3_compressive.toml")
     assert build_mesh(sc).n_nodes == 400
-    assert sc.given["model.conductivity"] == 0.4 and sc.given["model.damping"] == 10.0
+    assert sc.given["model.conductivity"] == 0.4
+    assert sc.given["model.damping"] == 10.0
     t = load_scene(SHIPPED_SCENES / "fig3_tensile.toml")
-    assert t["load.direction"] == "tensile" and sc["load.direction"] == "compressive"
+    assert t["load.direction"] == "tensile"
+    assert sc["load.direction"] == "compressive"
 
 
 def test_fig4_plane_low_conductivity_region():
@@ -38,7 +40,8 @@ def test_fig4_plane_low_conductivity_region():
     k = np.asarray(model.params.conductivity)
     assert k.shape == (mesh.n_nodes,)
     np.testing.assert_allclose(np.unique(k), [0.01 * k.max(), k.max()], rtol=1e-12)
-    assert contact == build_contact(sc, mesh) and contact not in set(supports.tolist())
+    assert contact == build_contact(sc, mesh)
+    assert contact not in set(supports.tolist())
     assert set(supports.tolist()) == set(np.asarray(mesh.boundary_nodes).tolist())
 
 
@@ -106,7 +109,8 @@ def test_real_sweep_serial_pool_and_dask_are_identical(tmp_path):
         return runs, pd.read_csv(tmp_path / name / "curves.csv")
 
     ref_runs, ref_curves = tables("serial")
-    assert len(ref_runs) == 3 and (ref_runs["status"] == "ok").all()
+    assert len(ref_runs) == 3
+    assert (ref_runs["status"] == "ok").all()
     for name in ("pool", "dask"):
         runs, curves = tables(name)
         pd.testing.assert_frame_equal(runs, ref_runs)

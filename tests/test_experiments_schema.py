@@ -5,11 +5,11 @@ from __future__ import annotations
 import math
 
 import pytest
-from heatsim.errors import ParameterError, SceneError
 
 from experiments.scene import load_scene
 from experiments.schema import SCHEMA, schema_markdown
 from experiments.units import KGF
+from heatsim.errors import ParameterError, SceneError
 
 
 def _err(data) -> str:
@@ -30,16 +30,21 @@ def test_unknown_key_names_it_and_suggests_the_closest():
 
 def test_unknown_section_suggests_the_closest():
     msg = _err({"modle": {"damping": 4.0}})
-    assert "modle" in msg and "did you mean 'model'" in msg
+    assert "modle" in msg
+    assert "did you mean 'model'" in msg
 
 
 def test_wrong_type_names_key_and_allowed():
     msg = _err({"model": {"damping": "ten"}})
-    assert "model.damping" in msg and "[0, inf)" in msg and "'ten'" in msg
+    assert "model.damping" in msg
+    assert "[0, inf)" in msg
+    assert "'ten'" in msg
     msg = _err({"geometry": {"n_u": 20.5}})
-    assert "geometry.n_u" in msg and "integer" in msg
+    assert "geometry.n_u" in msg
+    assert "integer" in msg
     msg = _err({"load": {"unload": 1}})
-    assert "load.unload" in msg and "true or false" in msg
+    assert "load.unload" in msg
+    assert "true or false" in msg
 
 
 @pytest.mark.parametrize(("data", "key", "rng"), [
@@ -53,7 +58,8 @@ def test_wrong_type_names_key_and_allowed():
 ])
 def test_out_of_range_names_key_range_and_value(data, key, rng):
     msg = _err(data)
-    assert key in msg and rng in msg
+    assert key in msg
+    assert rng in msg
 
 
 def test_nu_inside_range_is_accepted():
@@ -63,14 +69,17 @@ def test_nu_inside_range_is_accepted():
 
 def test_zero_damping_with_forward_euler_is_rejected_but_ok_with_symplectic():
     msg = _err({"model": {"damping": 0.0}})
-    assert "model.damping" in msg and "forward_euler" in msg and "§5" in msg
+    assert "model.damping" in msg
+    assert "forward_euler" in msg
+    assert "§5" in msg
     sc = load_scene({"model": {"damping": 0.0, "integrator": "symplectic_euler"}})
     assert sc["model.damping"] == 0.0
 
 
 def test_bad_choice_suggests_a_value():
     msg = _err({"model": {"heat": "stedy"}})
-    assert "model.heat" in msg and "'steady'" in msg
+    assert "model.heat" in msg
+    assert "'steady'" in msg
 
 
 def test_toml_syntax_error_names_file_line_and_column(tmp_path):
@@ -79,12 +88,15 @@ def test_toml_syntax_error_names_file_line_and_column(tmp_path):
     with pytest.raises(SceneError) as ei:
         load_scene(p)
     msg = str(ei.value)
-    assert str(p) in msg and "line 2" in msg and "column" in msg
+    assert str(p) in msg
+    assert "line 2" in msg
+    assert "column" in msg
 
 
 def test_bad_quick_table_is_an_error_even_without_quick():
     msg = _err({"quick": {"load": {"hold": -1.0}}})
-    assert "load.hold" in msg and "[quick]" in msg
+    assert "load.hold" in msg
+    assert "[quick]" in msg
 
 
 def test_seed_preset_and_cm_kgf_conversion():
@@ -113,7 +125,8 @@ def test_defaults_are_si_and_not_rescaled_by_units():
 
 def test_plane_defaults_and_cross_checks():
     sc = load_scene({"geometry": {"shape": "plane"}})
-    assert sc["supports.kind"] == "border" and sc["contact.kind"] == "centre"
+    assert sc["supports.kind"] == "border"
+    assert sc["contact.kind"] == "centre"
     assert "supports.kind" in _err({"geometry": {"shape": "plane"},
                                     "supports": {"kind": "bottom"}})
     assert "model.T0" in _err({"model": {"anisotropy": "literal", "T0": 1.0}})
@@ -124,10 +137,12 @@ def test_conductivity_map_validation_and_conversion():
     sc = load_scene({"units": {"length": "cm"}, "model": {"conductivity_map": [
         {"shape": "box", "lo": [0, 0, 0], "hi": [1, 2, 3], "factor": 0.01}]}})
     reg = sc["model.conductivity_map"][0]
-    assert reg["hi"] == pytest.approx([0.01, 0.02, 0.03], rel=1e-12) and reg["factor"] == 0.01
+    assert reg["hi"] == pytest.approx([0.01, 0.02, 0.03], rel=1e-12)
+    assert reg["factor"] == 0.01
     msg = _err({"model": {"conductivity_map": [{"shape": "box", "lo": [0, 0, 0],
                                                 "hi": [1, 1, 1], "factr": 0.1}]}})
-    assert "factr" in msg and "did you mean 'factor'" in msg
+    assert "factr" in msg
+    assert "did you mean 'factor'" in msg
 
 
 def test_dotted_quoted_keys_equal_nested_tables():
@@ -142,14 +157,17 @@ def test_run_id_is_stable_and_sensitive():
     assert a.run_id == load_scene({"model": {"damping": 3}}).run_id  # int == float value
     assert a.run_id != load_scene({"model": {"damping": 3.0000001}}).run_id
     assert a.run_id == load_scene({"model": {"damping": 3.0}, "description": "x"}).run_id
-    assert len(a.run_id) == 16 and int(a.run_id, 16) >= 0
+    assert len(a.run_id) == 16
+    assert int(a.run_id, 16) >= 0
 
 
 def test_quick_coarsens_and_changes_the_run_id():
     full = load_scene({"geometry": {"n_u": 20}, "quick": {"load": {"hold": 0.5}}})
     quick = load_scene({"geometry": {"n_u": 20}, "quick": {"load": {"hold": 0.5}}}, quick=True)
-    assert quick["geometry.n_u"] == 10 and quick["load.hold"] == 0.5
-    assert full["load.hold"] == 0.0 and full.run_id != quick.run_id
+    assert quick["geometry.n_u"] == 10
+    assert quick["load.hold"] == 0.5
+    assert full["load.hold"] == 0.0
+    assert full.run_id != quick.run_id
 
 
 def test_schema_doc_is_up_to_date():

@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from heatsim.errors import SceneError
 
 from experiments.driver import run_sweep, summary_table
 from experiments.runner import RunResult
 from experiments.sweep import expand_axis, expand_grid, load_sweep
+from heatsim.errors import SceneError
 
 BASE = """
 name = "base"
@@ -73,7 +73,9 @@ def test_expand_axis_lists_and_ranges():
 
 def test_expand_grid_product_and_zip():
     pts = expand_grid({"a": [1, 2], "b": [3, 4, 5]})
-    assert len(pts) == 6 and pts[0] == {"a": 1, "b": 3} and pts[-1] == {"a": 2, "b": 5}
+    assert len(pts) == 6
+    assert pts[0] == {"a": 1, "b": 3}
+    assert pts[-1] == {"a": 2, "b": 5}
     assert expand_grid({"a": [1, 2], "b": [3, 4]}, "zip") == [{"a": 1, "b": 3},
                                                               {"a": 2, "b": 4}]
     with pytest.raises(SceneError, match="equal length"):
@@ -97,7 +99,8 @@ def test_bad_grid_point_names_the_point_and_key(tmp_path):
     p = _write(tmp_path, '"material.nu" = [0.3, 0.7]')
     with pytest.raises(SceneError) as ei:
         load_sweep(p)
-    assert "material.nu=0.7" in str(ei.value) and "(-1, 0.5)" in str(ei.value)
+    assert "material.nu=0.7" in str(ei.value)
+    assert "(-1, 0.5)" in str(ei.value)
     p = _write(tmp_path, '"model.dampin" = [1]')
     with pytest.raises(SceneError, match="did you mean 'model.damping'"):
         load_sweep(p)
@@ -115,17 +118,22 @@ def test_failed_and_unstable_runs_are_stored_and_the_sweep_goes_on(tmp_path):
     runs = run_sweep(load_sweep(p), tmp_path / "out", run_fn=fake_run, progress=False)
     assert len(runs) == 4
     st = runs.set_index(["model.damping", "model.conductivity"])["status"]
-    assert st[(2.0, 0.5)] == "ok" and st[(2.0, 2.0)] == "unstable"
-    assert st[(9.0, 0.5)] == "failed" and st[(9.0, 2.0)] == "failed"
+    assert st[(2.0, 0.5)] == "ok"
+    assert st[(2.0, 2.0)] == "unstable"
+    assert st[(9.0, 0.5)] == "failed"
+    assert st[(9.0, 2.0)] == "failed"
     msg = runs.loc[runs["status"] == "failed", "message"].iloc[0]
-    assert "ValueError" in msg and "fake failure at damping 9" in msg
+    assert "ValueError" in msg
+    assert "fake failure at damping 9" in msg
     assert list(runs["run_id"]) == sorted(runs["run_id"])
     curves = pd.read_csv(tmp_path / "out" / "curves.csv")
     assert set(curves["run_id"]) == set(runs.loc[runs["status"] != "failed", "run_id"])
     assert list(curves.columns) == ["run_id", "model", "time", "force", "displacement"]
     assert len(list((tmp_path / "out" / "fields").glob("*.npz"))) == 2
     meta = json.loads((tmp_path / "out" / "metadata.json").read_text())
-    assert meta["sweep_hash"] and "commit" in meta["git"] and meta["versions"]["numpy"]
+    assert meta["sweep_hash"]
+    assert "commit" in meta["git"]
+    assert meta["versions"]["numpy"]
     assert meta["counts"]["failed"] == 2
     assert "failed: 2" in summary_table(runs)
 
@@ -152,7 +160,8 @@ def test_interrupted_sweep_resumes_and_loses_no_finished_run(tmp_path):
     runs = run_sweep(load_sweep(p), out, run_fn=fake_run, progress=False)
     assert sorted(runs["model.damping"]) == [1.0, 2.0, 4.0, 5.0, 6.0]
     meta = json.loads((out / "metadata.json").read_text())
-    assert meta["counts"]["skipped"] == 2 and meta["counts"]["ok"] == 3
+    assert meta["counts"]["skipped"] == 2
+    assert meta["counts"]["ok"] == 3
     fresh = run_sweep(load_sweep(p), tmp_path / "fresh", run_fn=fake_run, progress=False)
     a, _ = _tables(out)
     b, _ = _tables(tmp_path / "fresh")
@@ -188,7 +197,8 @@ def test_killed_sweep_keeps_finished_runs_intact(tmp_path):
     for r in records:  # every stored record is complete JSON
         assert json.loads(r.read_text())["row"]["status"] == "ok"
     runs = run_sweep(load_sweep(p), out, run_fn=fake_run, progress=False)
-    assert len(runs) == 13 and (runs["status"] == "ok").all()
+    assert len(runs) == 13
+    assert (runs["status"] == "ok").all()
     assert not list((out / "runs").glob(".*.tmp"))
 
 
@@ -198,11 +208,13 @@ def test_serial_pool_and_dask_give_identical_tables(tmp_path):
     run_sweep(load_sweep(p), tmp_path / "serial", run_fn=fake_run, progress=False)
     run_sweep(load_sweep(p), tmp_path / "pool", workers=2, run_fn=fake_run, progress=False)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
-                                  protocol="tcp", host="127.0.0.1", dashboard_address=None) as cluster:
+                                  protocol="tcp", host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
         run_sweep(load_sweep(p), tmp_path / "dask", dask=cluster.scheduler_address,
                   run_fn=fake_run, progress=False)
     ref_runs, ref_curves = _tables(tmp_path / "serial")
-    assert len(ref_runs) == 6 and len(ref_curves) == 4 * 6
+    assert len(ref_runs) == 6
+    assert len(ref_curves) == 4 * 6
     for name in ("pool", "dask"):
         runs, curves = _tables(tmp_path / name)
         pd.testing.assert_frame_equal(runs, ref_runs)
@@ -233,5 +245,7 @@ def test_report_lists_every_results_directory(tmp_path):
     run_sweep(load_sweep(p), tmp_path / "res" / "sw", run_fn=fake_run, progress=False)
     path = write_report(tmp_path / "res", figures_note="(no figures)")
     text = path.read_text()
-    assert "## sw" in text and "failed: 1, ok: 1" in text and "fake failure" in text
+    assert "## sw" in text
+    assert "failed: 1, ok: 1" in text
+    assert "fake failure" in text
     assert "(no figures)" in text
