@@ -28,6 +28,8 @@ class DirichletPartition:
 def dirichlet_partition(K, supports) -> DirichletPartition:
     """Validate the support set against the coupling graph of K (MODEL_SPEC §3 Eq. 3, §6).
 
+    ``supports``: node ids (any order, duplicates allowed) or a boolean node mask ``(n,)``.
+
     Errors: empty supports or an index out of range (ParameterError, key ``supports``); an
     isolated free node (MeshError naming it); a connected component (over couplings with
     ``K_ij != 0``) without any support (ParameterError naming its smallest node and size).
@@ -39,6 +41,10 @@ def dirichlet_partition(K, supports) -> DirichletPartition:
             "supports: empty; a Dirichlet set T = T0 is required (MODEL_SPEC §6: no steady "
             "solution and the body drifts)"
         )
+    if s.dtype == bool and s.shape == (n,):  # a node mask
+        s = np.flatnonzero(s)
+    if s.size == 0:
+        raise ParameterError("supports: empty mask; a Dirichlet set T = T0 is required")
     if not np.issubdtype(s.dtype, np.integer):
         raise ParameterError(f"supports: expected integer node ids, got dtype {s.dtype}")
     s = np.unique(s.astype(np.int64).reshape(-1))

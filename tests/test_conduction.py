@@ -309,6 +309,9 @@ def test_isolated_node_is_a_mesh_error():
     p = dirichlet_partition(K, [2, 0, 0])
     assert p.supports.tolist() == [0, 2]
     assert p.free.tolist() == [1]
+    assert dirichlet_partition(K, np.array([True, False, True])).supports.tolist() == [0, 2]
+    with pytest.raises(ParameterError, match="supports: empty"):
+        dirichlet_partition(K, np.zeros(3, dtype=bool))
 
 
 # ------------------------------------------------------------------------- backends, bound
