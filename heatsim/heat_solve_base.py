@@ -1,6 +1,12 @@
 """Common state of the heat solves (MODEL_SPEC §4 switch "heat", §5): the fixed-pattern
 operator on the current or rest geometry, its refresh rule, the Dirichlet split (Eq. 3) and
-the free-node block ``K_II`` for factorisation (see ``heatsim.heat_solves``)."""
+the free-node block ``K_II`` for factorisation (see ``heatsim.heat_solves``).
+
+Note: ``heatsim.kernels.FusedStepper`` reads these private attributes directly (a de-facto
+seam): ``_K`` (CSR, fixed pattern), ``_asm.diag_slot``, ``_free_f``, ``_area``, ``_C``,
+``_theta``, ``_version``, ``_P_ref``, ``_lbar``, ``_update_geometry``, and the options
+``safety``, ``on_large_dt``, ``refresh_tol``, ``geometry``, ``T0``. Keep them stable.
+"""
 
 from __future__ import annotations
 
