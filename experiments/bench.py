@@ -36,7 +36,10 @@ CLOSURES = ("A", "L")
 SIZES = (400, 4_000, 40_000, 160_000)
 DENSE_SIZES = (400, 1_600, 3_200)
 PARAMS = ModelParameters(mass=1e-3, damping=0.5, conductivity=0.4)
-FORCE = 0.05  # N, compressive on the top node
+#: load as a fraction of Lbar K_H: the contact displacement S_H = 0.02 Lbar stays inside the
+#: heat solves' 0.05 Lbar refresh tolerance, so closure A times the factorisation-reuse path;
+#: L drifts and pays its refreshes (re-assembly + re-factorisation), which its rows show.
+LOAD_FRACTION = 0.02
 HEAT_OPTIONS = {"weights": "clamped"}
 EXPLICIT_MAX_NODES = {True: 500, False: 5_000}  # quick, full
 
@@ -104,14 +107,14 @@ def _mesh(n_nodes):
     return superquadric_trimesh(**resolution_for_nodes(n_nodes))
 
 
-def _time_steps(model, n_steps, repeats):
+def _time_steps(model, n_steps, repeats, force):
     """Median seconds per `model.step` over `repeats` consecutive windows of n_steps, after a
     warm-up (JIT, first factorisation, the first transient). A run that trips a guard (the
     literal closure drifts until faces invert) is reset and the window repeated."""
     from heatsim.errors import StabilityError
 
-    F = np.array([0.0, 0.0, -FORCE])
-    dt = model.time_step_bound(FORCE)[0]
+    F = np.array([0.0, 0.0, -force])
+    dt = model.time_step_bound(force)[0]
     model.reset()
     for _ in range(min(20, n_steps)):
         model.step(force=F, dt=dt)
@@ -184,15 +187,20 @@ def run_bench(quick: bool = False, out: Path | str = Path("results/bench"),
 
     def record(heat, closure, mesh, model, n_steps, note=""):
         reps = repeats if mesh.n_nodes < 20_000 else 3
-        sps, cps, dt, trips = _time_steps(model, n_steps, reps)
+        if closure == "L" and mesh.n_nodes >= 20_000:  # refreshes: a re-factorisation per step
+            reps, n_steps = 1, 3
+        force = LOAD_FRACTION * model.L_bar * model.K_H
+        sps, cps, dt, trips = _time_steps(model, n_steps, reps, force)
+        stats = dict(getattr(model.heat, "stats", {}) or {})
         rows.append({"heat_solve": heat, "closure": closure,
                      "mesh": f"superquadric_trimesh(level={mesh_level(mesh)})",
                      "n_nodes": mesh.n_nodes, "n_edges": mesh.n_edges, "steps": n_steps,
                      "repeats": reps, "seconds_per_step": sps,
                      "ns_per_node": 1e9 * sps / mesh.n_nodes, "steps_per_second": 1.0 / sps,
                      "cpu_seconds_per_step": cps,
-                     "dt": dt, "backend": model.options.backend, "machine": machine,
+                     "force": force, "dt": dt, "backend": model.options.backend, "machine": machine,
                      "blas_threads": 1 if blas_pinned else "default", "guard_trips": trips,
+                     "factorisations": stats.get("factorisations", np.nan),
                      "note": note})
         if progress:
             r = rows[-1]
