@@ -81,8 +81,12 @@ def _body_force(x, material):
     return -(mu * _C[:, None, None] * lap + (lam + mu) * grad_div)
 
 
-def manufactured_errors(order: int, cells=(2, 4, 8), material=Material(1.0, 0.3)) -> pd.DataFrame:
-    """L2 and H1-seminorm errors and observed rates on unit cubes with ``cells`` per side."""
+def manufactured_errors(order: int, cells=(2, 4, 8), material=None) -> pd.DataFrame:
+    """L2 and H1-seminorm errors and observed rates on unit cubes with ``cells`` per side.
+
+    ``material`` defaults to E = 1, nu = 0.3 (the field is dimensionless).
+    """
+    material = Material(1.0, 0.3) if material is None else material
     rows = []
     for n in cells:
         solid = unit_cube(n)
@@ -117,18 +121,21 @@ def manufactured_errors(order: int, cells=(2, 4, 8), material=Material(1.0, 0.3)
 
 
 def superquadric_study(
-    configs=None, force: float = 0.1, material=Material(5.0e3, 0.45), radius: float | None = None
+    configs=None, force: float = 0.1, material=None, radius: float | None = None
 ) -> pd.DataFrame:
     """Contact stiffness and surface displacement of the default superquadric, linear FEM.
 
-    ``configs``: iterable of ``(surface_level, n_layers, order[, grading])``; default a layer sweep at
-    level 0 for P1 and P2 plus level 1. The load is ``force`` (N) downward on the top pole's
+    ``configs``: iterable of ``(surface_level, n_layers, order[, grading])``; default a
+    layer sweep at level 0 for P1 and P2 plus level 1. ``material`` defaults to E = 5 kPa,
+    nu = 0.45. The load is ``force`` (N) downward on the top pole's
     patch of fixed ``radius`` (default: the level-0 default patch's extent), supports are the
     bottom 30 % (MODEL_SPEC §7). Columns: level, n_surface, n_layers, order, n_tets, n_dofs,
     contact_stiffness (N/m), top_displacement (m), rms_surface_displacement (m, control-area
     weighted), seconds, and the relative differences to the last (finest) row.
     """
     from heatsim.shapes import superquadric_trimesh, support_bottom, top_node
+
+    material = Material(5.0e3, 0.45) if material is None else material
 
     if configs is None:
         configs = [(0, 2, 1), (0, 3, 1), (0, 4, 1), (0, 6, 1), (0, 2, 2), (0, 3, 2), (0, 4, 2),
@@ -145,7 +152,8 @@ def superquadric_study(
         if radius is None:
             base = surfaces.get(0) or superquadric_trimesh(level=0)
             p0 = contact_patch(base, top_node(base))
-            radius = float(np.linalg.norm(base.points[p0.nodes] - base.points[p0.node], axis=1).max())
+            offsets = base.points[p0.nodes] - base.points[p0.node]
+            radius = float(np.linalg.norm(offsets, axis=1).max())
         patch: ContactPatch = contact_patch(s, top, radius=radius)
         t0 = time.perf_counter()
         solid = radial_solid(s, n_layers=n_layers, grading=grading)

@@ -119,7 +119,8 @@ class DisplacementLoad:
         _check_vector("DisplacementLoad.displacement", self.displacement)
         if self.components not in ("full", "direction"):
             raise ParameterError(
-                f"DisplacementLoad.components must be 'full' or 'direction', got {self.components!r}"
+                "DisplacementLoad.components must be 'full' or 'direction', "
+                f"got {self.components!r}"
             )
 
 

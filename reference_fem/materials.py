@@ -143,7 +143,8 @@ class ElasticityAssembler:
 
     .. math::
 
-        K_{ai,bk} = \\int \\lambda A_{ai} A_{bk} + \\mu [ (F F^T)_{ik} \\nabla\\phi_a\\cdot\\nabla\\phi_b
+        K_{ai,bk} = \\int \\lambda A_{ai} A_{bk}
+                   + \\mu [ (F F^T)_{ik} \\nabla\\phi_a\\cdot\\nabla\\phi_b
                    + A_{bi} A_{ak} ] + \\delta_{ik} \\nabla\\phi_a \\cdot S \\nabla\\phi_b \\, dX,
 
     which at F = I, S = 0 is the linear elasticity stiffness.

@@ -190,7 +190,8 @@ def radial_solid(surface_mesh, n_layers: int = 3, grading: float = 1.0, centre=N
     points = np.concatenate(layers + [c[None, :]], axis=0)
     prisms = _prism_tets(faces, n, int(n_layers) - 1)
     inner = faces + (int(n_layers) - 1) * n
-    core = np.stack([inner[:, 0], inner[:, 2], inner[:, 1], np.full(len(faces), len(points) - 1)], 1)
+    apex = np.full(len(faces), len(points) - 1)
+    core = np.stack([inner[:, 0], inner[:, 2], inner[:, 1], apex], axis=1)
     tets = np.concatenate([prisms, core], axis=0)
     mesh = to_skfem(points, tets)
     columns = (np.arange(n)[:, None] + n * np.arange(int(n_layers))[None, :]).astype(np.int64)
@@ -201,7 +202,8 @@ def extruded_plate(surface_mesh, thickness: float, n_layers: int = 2) -> SolidMe
     """Extrude an open flat surface through ``thickness`` (m) against its normal.
 
     The surface nodes form the top face (layer 0); ``n_layers`` (>= 2) prism layers go down
-    along minus the mean face normal. Supports clamp whole columns (:meth:`SolidMesh.support_fem_nodes`).
+    along minus the mean face normal. Supports clamp whole columns
+    (:meth:`SolidMesh.support_fem_nodes`).
     """
     if int(n_layers) < 2:
         raise ParameterError(f"n_layers must be >= 2 through the thickness, got {n_layers}")

@@ -60,7 +60,9 @@ class NewtonOptions:
         if not (0 < self.rtol < 1):
             raise ParameterError(f"NewtonOptions.rtol must be in (0, 1), got {self.rtol}")
         if self.solver not in ("auto", "direct", "amg"):
-            raise ParameterError(f"NewtonOptions.solver must be auto|direct|amg, got {self.solver!r}")
+            raise ParameterError(
+                f"NewtonOptions.solver must be auto|direct|amg, got {self.solver!r}"
+            )
         if self.tangent not in ("newton", "auto"):
             raise ParameterError(f"NewtonOptions.tangent must be newton|auto, got {self.tangent!r}")
 
@@ -238,7 +240,8 @@ def _newton_step(assembler, bc, free, u0, s, basis, options, guess=None, cache=N
             cache["lin"] = lin
             return True, u, k, info
         # lagged tangent: keep it while it contracts the residual fast enough
-        refresh = options.tangent == "newton" or (norm0 > 0 and norm_t > options.contraction * norm0)
+        slow = norm0 > 0 and norm_t > options.contraction * norm0
+        refresh = options.tangent == "newton" or slow
     cache["lin"] = None
     info["reason"] = f"no convergence in {options.max_iterations} iterations"
     return False, u0, options.max_iterations, info

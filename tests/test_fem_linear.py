@@ -65,7 +65,8 @@ def test_default_contact_patch(surface):
     assert patch.node == top
     assert patch.area > surface.control_areas()[top]
     wide = contact_patch(surface, top, radius=0.02)
-    assert wide.nodes.size > patch.nodes.size and wide.area > patch.area
+    assert wide.nodes.size > patch.nodes.size
+    assert wide.area > patch.area
 
 
 def test_force_load_is_balanced_by_the_supports(surface, solid):
@@ -81,7 +82,8 @@ def test_force_load_is_balanced_by_the_supports(surface, solid):
     assert r.displacement[-1] > 0  # moves along the load
     assert r.surface_displacement.shape == (5, surface.n_nodes, 3)
     assert_allclose(r.surface_displacement[:, sup], 0.0, atol=0)
-    assert r.model == "fem_linear" and r.newton_iterations.tolist() == [1, 1, 1, 1]
+    assert r.model == "fem_linear"
+    assert r.newton_iterations.tolist() == [1, 1, 1, 1]
 
 
 @pytest.mark.parametrize("components", ["full", "direction"])
@@ -104,7 +106,8 @@ def test_direct_and_amg_agree(surface, solid):
     load = ForceLoad((0, 0, -0.1))
     a = solve_linear(solid, MAT, sup, top, load, order=1, solver="direct")
     b = solve_linear(solid, MAT, sup, top, load, order=1, solver="amg")
-    assert b.info["solver"] == "amg" and a.info["solver"] == "direct"
+    assert b.info["solver"] == "amg"
+    assert a.info["solver"] == "direct"
     assert_allclose(b.surface_displacement, a.surface_displacement, rtol=0,
                     atol=1e-7 * np.abs(a.surface_displacement).max())
 

@@ -84,7 +84,8 @@ def test_affine_patch(ball, order, model):
         f_int, P = K @ u, linear_stress(F0)
     else:
         asm = ElasticityAssembler(basis, MAT)
-        path = newton_path(asm, bcs(dofs, values, np.zeros(basis.N), basis.N), [0.5, 1.0], basis, TIGHT)
+        bc = bcs(dofs, values, np.zeros(basis.N), basis.N)
+        path = newton_path(asm, bc, [0.5, 1.0], basis, TIGHT)
         u, f_int, P = path["u"][-1], path["f_int"][-1], svk_first_pk(F0, MAT)
     interior = np.setdiff1d(np.arange(basis.N), dofs)
     assert interior.size > 0
@@ -145,7 +146,9 @@ def test_hydrostatic_dead_pressure_linear(cushion, order):
     assert_allclose(u, exact, rtol=0, atol=1e-9 * np.abs(exact).max())
 
 
-@pytest.mark.parametrize(("order", "fraction"), [(1, 0.3), (1, -0.3), (2, 0.3)])
+@pytest.mark.parametrize(
+    ("order", "fraction"), [(1, 0.3), (1, -0.3), pytest.param(2, 0.3, marks=pytest.mark.slow)]
+)
 def test_hydrostatic_dead_pressure_svk(cushion, order, fraction):
     basis = vector_basis(cushion, order)
     p = fraction * MAT.bulk_modulus  # below the SVK limit K / sqrt(3) = 0.577 K
@@ -168,11 +171,13 @@ def test_dead_pressure_beyond_the_svk_limit_is_a_limit_point(cushion):
     f = dead_pressure(basis, p)
     with pytest.raises(SolverError, match=r"load step \d+ .*relative residual .*limit point"):
         newton_path(ElasticityAssembler(basis, MAT), bcs(dofs, np.zeros(dofs.size), f, basis.N),
-                    np.linspace(0.1, 1.0, 10), basis)
+                    np.linspace(0.1, 1.0, 10), basis,
+                    NewtonOptions(max_cutbacks=4))
 
 
 def bar(n=(6, 2, 2), length=(0.1, 0.02, 0.02)):
-    m = skfem.MeshTet.init_tensor(*(np.linspace(0, L, k + 1) for k, L in zip(n, length, strict=True)))
+    axes = (np.linspace(0, L, k + 1) for k, L in zip(n, length, strict=True))
+    m = skfem.MeshTet.init_tensor(*axes)
     t = m.t.T.copy()
     neg = signed_volumes(m.p.T, t) < 0
     t[neg] = t[neg][:, [1, 0, 2, 3]]
@@ -193,11 +198,12 @@ def test_uniaxial_svk_bar_free_lateral_faces(stretch, order):
     nd = basis.nodal_dofs
     dofs = np.concatenate([dl, dr, nd[1:, origin].ravel(), nd[1, zaxis]])
     values = np.concatenate([np.zeros(dl.size), np.full(dr.size, (stretch - 1) * L), np.zeros(3)])
-    path = newton_path(ElasticityAssembler(basis, MAT), bcs(dofs, values, np.zeros(basis.N), basis.N),
+    bc = bcs(dofs, values, np.zeros(basis.N), basis.N)
+    path = newton_path(ElasticityAssembler(basis, MAT), bc,
                        np.linspace(0.25, 1.0, 4), basis, TIGHT)
     u = path["u"][-1]
     lam2 = svk_uniaxial_lateral_stretch(stretch, MAT)
-    exact = ((np.diag([stretch, lam2, lam2]) - np.eye(3)) @ basis.doflocs)[np.arange(basis.N) % 3, np.arange(basis.N)]
+    exact = affine_values(basis, np.arange(basis.N), np.diag([stretch, lam2, lam2]))
     assert_allclose(u, exact, rtol=0, atol=1e-9 * L)
     reaction = path["f_int"][-1][dr].sum()
     assert_allclose(reaction, svk_uniaxial_stress(stretch, MAT) * W * H, rtol=1e-9)

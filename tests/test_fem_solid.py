@@ -55,7 +55,8 @@ def test_radial_solid_boundary_is_the_surface(superquadric, n_layers, grading):
 def test_radial_solid_of_sphere_and_quality_improves_with_layers():
     s = sphere_trimesh(level=2, radius=0.05)
     q = [quality_report(radial_solid(s, n_layers=k)) for k in (2, 4)]
-    assert q[0]["min_volume"] > 0 and q[1]["min_volume"] > 0
+    assert q[0]["min_volume"] > 0
+    assert q[1]["min_volume"] > 0
     assert q[1]["median_aspect_ratio"] < q[0]["median_aspect_ratio"]
     assert 0 < q[1]["min_dihedral_deg"] < 90
 

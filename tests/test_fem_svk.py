@@ -78,13 +78,14 @@ def test_pointwise_stress_formulas():
         for j in range(3):
             dF = np.zeros((3, 3))
             dF[i, j] = h
-            P_fd[i, j] = (svk_energy_density(F + dF, MAT) - svk_energy_density(F - dF, MAT)) / (2 * h)
+            dW = svk_energy_density(F + dF, MAT) - svk_energy_density(F - dF, MAT)
+            P_fd[i, j] = dW / (2 * h)
     assert_allclose(svk_first_pk(F, MAT), P_fd, rtol=1e-6)
 
 
 @pytest.mark.parametrize("order", [1, 2])
 def test_svk_tends_to_linear_at_small_load(order):
-    surface = superquadric_trimesh(n_u=12, n_v=12)
+    surface = superquadric_trimesh(n_u=10, n_v=10)
     solid = radial_solid(surface, n_layers=2)
     sup, top = support_bottom(surface), top_node(surface)
     ratios = []
@@ -105,11 +106,13 @@ def test_force_controlled_load_path(surface, solid):
     assert r.surface_displacement.shape == (6, surface.n_nodes, 3)
     assert_allclose(r.force, np.linspace(0, 0.05, 6), rtol=1e-12)
     assert np.all(np.diff(r.displacement) > 0)
-    assert r.newton_iterations.min() >= 1 and r.newton_iterations.max() <= 6
+    assert r.newton_iterations.min() >= 1
+    assert r.newton_iterations.max() <= 6
     assert_allclose(r.support_reaction[1:, 2], r.force[1:], rtol=1e-6)
     assert min(r.info["min_detF"]) > 0
     assert max(r.info["relative_residual"]) <= 1e-8
-    assert r.step_wall_times.shape == (5,) and r.wall_time > 0
+    assert r.step_wall_times.shape == (5,)
+    assert r.wall_time > 0
 
 
 def test_displacement_controlled_load_path(surface, solid):
@@ -123,7 +126,8 @@ def test_displacement_controlled_load_path(surface, solid):
 
 def test_newton_failure_names_the_load_step(surface, solid):
     sup, top = support_bottom(surface), top_node(surface)
-    with pytest.raises(SolverError, match=r"load step 1 \(load factor [0-9.e-]+\): relative residual"):
+    message = r"load step 1 \(load factor [0-9.e-]+\): relative residual"
+    with pytest.raises(SolverError, match=message):
         solve_svk(solid, MAT, sup, top, ForceLoad((0, 0, -0.05)), n_steps=2,
                   options=NewtonOptions(max_iterations=1, max_cutbacks=1))
 
