@@ -179,6 +179,7 @@ run_sweep(load_sweep({sweep!r}), {out!r}, run_fn=fake_run, progress=False)
 """
 
 
+@pytest.mark.slow
 def test_killed_sweep_keeps_finished_runs_intact(tmp_path):
     p = _write(tmp_path, '"model.damping" = {start = 1.0, stop = 7.0, num = 13}')
     out = tmp_path / "out"
@@ -202,6 +203,7 @@ def test_killed_sweep_keeps_finished_runs_intact(tmp_path):
     assert not list((out / "runs").glob(".*.tmp"))
 
 
+@pytest.mark.slow
 def test_serial_pool_and_dask_give_identical_tables(tmp_path):
     distributed = pytest.importorskip("distributed")
     p = _write(tmp_path, '"model.damping" = [1, 2, 9]\n"model.conductivity" = [0.5, 2.0]')
