@@ -231,12 +231,12 @@ def test_concurrent_runs_do_not_share_warnings(tmp_path, monkeypatch):
     def build_protocol(scene):
         if threading.current_thread().name == "B":
             b_inside.set()
-            a_done.wait(60)
+            a_done.wait(5)
         return orig_protocol(scene)
 
     def compare_time(protocol):
         if threading.current_thread().name == "A":
-            b_inside.wait(60)
+            b_inside.wait(5)
         return orig_cmp(protocol)
 
     def positions_at(*a, **k):

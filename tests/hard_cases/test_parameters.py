@@ -142,6 +142,8 @@ def test_force_near_snap_through_warns_first(plate):
         mdl.simulate(StepHold(2.0 * _snap_force(mdl), 0.5), on_instability="return")
 
 
+@pytest.mark.filterwarnings("ignore::heatsim.errors.DriftWarning")  # the false drift of
+# test_loads.py::test_short_hold_of_a_settling_closure_A_is_not_drift
 def test_time_step_exactly_at_the_bound_is_accepted_and_just_above_refused(plate):
     F = 0.02
     dt, node, _ = _model(plate).time_step_bound(F)
