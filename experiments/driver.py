@@ -58,6 +58,8 @@ def collect_metadata(sweep: Sweep | None = None, command: list[str] | None = Non
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "command": list(sys.argv if command is None else command),
+        "cpu_count": os.cpu_count(),
+        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
         "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
     }
     if sweep is not None:
