@@ -146,3 +146,10 @@ def test_check_exit_status_zero_then_one_on_a_changed_reference(tmp_path, capsys
 def test_check_unknown_case_is_bad_input(capsys):
     assert main(["check", "--case", "no_such_case"]) == 2
     assert "no_such_case" in _one_line_error(capsys)
+
+
+def test_figures_without_results_exits_one_and_names_what_is_missing(tmp_path, capsys):
+    pytest.importorskip("paper_figures")
+    code = main(["figures", "--results", str(tmp_path / "none"), "--out", str(tmp_path / "f")])
+    assert code == 1
+    assert "missing" in capsys.readouterr().err
