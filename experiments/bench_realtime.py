@@ -29,7 +29,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from heatsim.active_region import ActiveRegion
-from heatsim.errors import MeshQualityWarning
+from heatsim.errors import MeshQualityWarning, StabilityError
 from heatsim.haptic import HapticSession
 from heatsim.heat_solves import make_heat_solve
 from heatsim.kernels import FusedStepper
@@ -72,6 +72,7 @@ def write_csv_atomic(df: pd.DataFrame, name: str, out_dir: Path | None = None) -
     try:
         with os.fdopen(fd, "w") as f:
             df.to_csv(f, index=False)
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -223,8 +224,8 @@ def run_scaling_bench(quick: bool = False, out_dir: Path | None = None) -> pd.Da
 
 
 # ------------------------------------------------------------------------------ haptic
-def synthetic_probe_path(session: HapticSession, n_frames: int, depth_frac: float = 0.5,
-                         circle_frac: float = 0.2) -> np.ndarray:
+def synthetic_probe_path(session: HapticSession, n_frames: int, depth_frac: float = 0.25,
+                         circle_frac: float = 0.1) -> np.ndarray:
     """(n_frames, 3) probe path at 1 kHz: a raised-cosine press to depth_frac * L_min along
     the inward normal over the first 30%, a circle of radius circle_frac * L_min in the
     tangent plane (one turn) over the next 50%, then a hold."""
@@ -263,24 +264,30 @@ def run_haptic_bench(quick: bool = False, out_dir: Path | None = None) -> pd.Dat
         gc_was = gc.isenabled()
         gc.disable()
         c0 = time.thread_time()
+        status, message, F = "ok", "", []
         try:
-            F = np.array([s.update(p) for p in path])
+            for p in path:
+                F.append(s.update(p))
+        except StabilityError as err:  # closure A snap-through (§4 A) is a result, not a crash
+            status, message = "unstable", str(err)
         finally:
             if gc_was:
                 gc.enable()
+        F = np.array(F)
         cpu = time.thread_time() - c0
         summ = s.summary(skip=0)
         rows.append(dict(bench="haptic", n_nodes=model.n, closure=closure, heat=heat,
-                         heat_geometry=geom, frames=n_frames, dt_substep_s=s.dt,
+                         heat_geometry=geom, frames=len(F), dt_substep_s=s.dt,
                          substeps_mean=summ["substeps_mean"], median_update_s=summ["median_s"],
                          p99_update_s=summ["p99_s"], worst_update_s=summ["worst_s"],
                          rate_hz_wall=summ["rate_hz"], deadline_misses=summ["deadline_misses"],
                          cpu_median_update_s=summ["cpu_median_s"],
                          cpu_p99_update_s=summ["cpu_p99_s"],
-                         cpu_worst_update_s=summ["cpu_worst_s"], rate_hz_cpu=n_frames / cpu,
+                         cpu_worst_update_s=summ["cpu_worst_s"], rate_hz_cpu=len(F) / cpu,
                          cpu_deadline_misses=summ["cpu_deadline_misses"],
                          refreshes=s.stepper.stats["refreshes"] if s.stepper else -1,
-                         max_force_N=float(np.abs(F).max()), **mach))
+                         max_force_N=float(np.abs(F).max()), status=status,
+                         message=message, **mach))
     df = pd.DataFrame(rows)
     write_csv_atomic(df, "haptic", out_dir)
     return df
