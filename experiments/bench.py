@@ -116,7 +116,7 @@ def _time_steps(model, n_steps, repeats, force):
     F = np.array([0.0, 0.0, -force])
     dt = model.time_step_bound(force)[0]
     model.reset()
-    for _ in range(min(20, n_steps)):
+    for _ in range(min(20, max(n_steps, 2))):
         model.step(force=F, dt=dt)
     times, cpu = [], []
     tries = trips = 0
@@ -189,6 +189,8 @@ def run_bench(quick: bool = False, out: Path | str = Path("results/bench"),
         reps = repeats if mesh.n_nodes < 20_000 else 3
         if closure == "L" and mesh.n_nodes >= 20_000:  # refreshes: a re-factorisation per step
             reps, n_steps = 1, 3
+        if heat == "explicit" and mesh.n_nodes > 1_000:  # ~N heat sub-steps per step
+            reps, n_steps = 1, 2
         force = LOAD_FRACTION * model.L_bar * model.K_H
         sps, cps, dt, trips = _time_steps(model, n_steps, reps, force)
         stats = dict(getattr(model.heat, "stats", {}) or {})

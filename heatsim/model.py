@@ -423,6 +423,9 @@ class HeatAnalogyModel:
         rest_speed = 0.0
         n_free = int(self.free.sum())
         mf = self.mech_free
+        F_buf = np.zeros(3)
+        sp_buf = np.zeros(self.n)
+        Xc_d = float(Xc @ d_hat)
         t_wall = time.perf_counter()
         t = 0.0
         try:
@@ -443,7 +446,8 @@ class HeatAnalogyModel:
                         self._advance(self.K_H * val * d_hat, h, target=Xc + u_next * d_hat,
                                       target_velocity=seg.rate * d_hat)
                     else:
-                        self._advance(val * d_hat, h)
+                        np.multiply(d_hat, val, out=F_buf)
+                        self._advance(F_buf, h, F_mag=abs(val))
                     tau += h
                     t += h
                     step = self.n_steps
@@ -451,11 +455,15 @@ class HeatAnalogyModel:
                     if step % o.guard_every == 0:
                         self.guard.check_state(step, self.P, v2, h)
                     if hold:
-                        drift.add(float(np.sqrt(v2[mf]).sum()) / max(n_free, 1))
+                        np.sqrt(v2, out=sp_buf)  # pinned nodes have v2 = 0
+                        sp_sum = float(sp_buf.sum())
+                        if not mf[c]:
+                            sp_sum -= float(sp_buf[c])
+                        drift.add(sp_sum / max(n_free, 1))
                     if step % record_every == 0:
                         times.append(t)
-                        force.append(float(self.reaction @ d_hat))
-                        displ.append(float((self.P[c] - Xc) @ d_hat))
+                        force.append(float(self.reaction @ d_hat) if disp else val)
+                        displ.append(float(self.P[c] @ d_hat) - Xc_d)
                     while k_out < len(outs) and t >= outs[k_out] - 1e-12 * max(t, 1.0):
                         positions[float(outs[k_out])] = self.P.copy()
                         temps[float(outs[k_out])] = self.T.copy()
