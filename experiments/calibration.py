@@ -40,6 +40,7 @@ __all__ = [
     "FreeParameter",
     "FREE_PARAMETERS",
     "Staircase",
+    "kinematic_ramp",
     "Reference",
     "LoadCase",
     "CaseModel",
@@ -59,6 +60,8 @@ __all__ = [
 ]
 
 CALIBRATION_DIR = Path("results") / "calibration"
+#: heat options that only some heat solves accept (heatsim.heat_solves)
+_KIND_ONLY = ("sweeps", "method", "omega", "safety", "on_large_dt")
 
 
 # ------------------------------------------------------------------------------- parameters
@@ -101,6 +104,7 @@ class Staircase(Protocol):
     forces: tuple
     hold: float
     direction: np.ndarray = field(default=(0.0, 0.0, -1.0))
+    ramp: float = 0.0
     kind = "force"
 
     def __post_init__(self):
@@ -111,13 +115,35 @@ class Staircase(Protocol):
             raise ParameterError(f"hold: allowed range (0, inf); got {self.hold!r}")
         object.__setattr__(self, "forces", f)
         object.__setattr__(self, "direction", _unit(self.direction))
-        object.__setattr__(self, "segments",
-                           tuple(Segment("hold", float(self.hold), x, x) for x in f))
+        if not (math.isfinite(self.ramp) and self.ramp >= 0):
+            raise ParameterError(f"ramp: allowed range [0, inf); got {self.ramp!r}")
+        segs, prev = [], 0.0
+        for x in f:
+            if self.ramp > 0:
+                segs.append(Segment("ramp", float(self.ramp), prev, x))
+            segs.append(Segment("hold", float(self.hold), x, x))
+            prev = x
+        object.__setattr__(self, "segments", tuple(segs))
 
     @property
     def level_ends(self) -> np.ndarray:
         """End time of each level (s)."""
-        return self.hold * np.arange(1, len(self.forces) + 1)
+        return (self.hold + self.ramp) * np.arange(1, len(self.forces) + 1)
+
+
+def kinematic_ramp(model, forces, fraction: float = 0.5) -> float:
+    """Ramp time (s) into each level for a kinematic contact (closure T), so that the contact
+    moves at most ``fraction`` of the shortest edge per step (the §5 motion guard rejects a
+    jump of more than one edge length); 0 for force-driven contacts."""
+    if not model.closure.kinematic_contact:
+        return 0.0
+    f = np.abs(np.diff(np.r_[0.0, np.asarray(forces, float)]))
+    jump = float(f.max()) / model.K_H
+    dt = model.time_step_bound(float(np.max(np.abs(forces))))[0]
+    if model.options.dt is not None:
+        dt = model.options.dt
+    n = math.ceil(jump / (fraction * model.L_min))
+    return 0.0 if n <= 1 else n * dt
 
 
 # ------------------------------------------------------------------------------- references
@@ -267,6 +293,13 @@ class CaseModel:
             changes.update(saturation=False, heat="steady")
         changes.update(option_changes or {})
         self.options = opts.with_values(**changes)
+        # kind-specific heat options (relaxation sweeps, ...) go to an explicitly built heat
+        # solve: the model passes options.heat_options to its steady probe solve as well,
+        # which rejects them
+        ho = dict(self.options.heat_options)
+        self._kind_options = {k: ho.pop(k) for k in list(ho) if k in _KIND_ONLY}
+        if self._kind_options:
+            self.options = self.options.with_values(heat_options=ho)
         self._default = None
 
     def model(self, values: dict | None = None):
@@ -280,7 +313,19 @@ class CaseModel:
             if "K_c" not in (values or {}) and p.K_c is None:
                 p = p.with_values(K_c=self.default_model().K_H)
             return mass_spring_model(self.mesh, self.supports, self.contact, p, self.options)
-        return HeatAnalogyModel(self.mesh, self.supports, self.contact, p, self.options)
+        heat = None
+        if self._kind_options:
+            from heatsim.heat_solves import make_heat_solve
+
+            aniso = ("isotropic" if self.options.anisotropy == "conservative"
+                     and not isinstance(p.conductivity, np.ndarray) else self.options.anisotropy)
+            heat = make_heat_solve(self.options.heat_kind, self.mesh, p.conductivity,
+                                   p.capacity, self.supports, T0=p.T0, anisotropy=aniso,
+                                   geometry=("rest" if self.options.geometry == "rest"
+                                             or self.closure == "T" else "current"),
+                                   **dict(self.options.heat_options), **self._kind_options)
+        return HeatAnalogyModel(self.mesh, self.supports, self.contact, p, self.options,
+                                heat_solve=heat)
 
     def default_model(self):
         if self._default is None:
@@ -300,7 +345,7 @@ def quasi_static_response(model, forces, direction, hold: float = 5.0):
     """Run a :class:`Staircase` through ``model``: (contact displacement (k,), final surface
     displacement (n, 3), trajectory). Levels that did not reach equilibrium are flagged in
     ``trajectory.equilibrium`` (last level) and ``status``."""
-    prot = Staircase(tuple(forces), hold, direction)
+    prot = Staircase(tuple(forces), hold, direction, kinematic_ramp(model, forces))
     ends = prot.level_ends
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

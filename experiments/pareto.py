@@ -32,7 +32,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from experiments.calibration import (CaseModel, Reference, calibrate, case_errors, case_scene, quasi_static_response,
+from experiments.calibration import (CaseModel, Reference, Staircase, calibrate, case_errors,
+                                     kinematic_ramp, case_scene, quasi_static_response,
                                      save_calibration, standard_cases, svk_reference)
 
 __all__ = [
@@ -67,13 +68,15 @@ CALIBRATION_FORCE_TOL = 1e-5
 
 
 def base_scene(quick: bool = False):
-    """The validation scene with the fixed contact radius and 8 SVK load steps."""
+    """The validation scene with the fixed contact radius and 8 SVK load steps (``quick``: the
+    10 x 10 ring net)."""
     from experiments.scene import load_scene
 
-    return load_scene(SCENE, overrides={"contact.radius": CONTACT_RADIUS, "load.peak": SMALL,
-                                        "references.svk_steps": 8,
-                                        "references.models": []},
-                      name="pareto")
+    over = {"contact.radius": CONTACT_RADIUS, "load.peak": SMALL, "references.svk_steps": 8,
+            "references.models": []}
+    if quick:  # the 102-node net (10 x 10 rings), for a study under a minute
+        over.update({"geometry.n_u": 10, "geometry.n_v": 10})
+    return load_scene(SCENE, overrides=over, name="pareto-quick" if quick else "pareto")
 
 
 def validation_cases(quick: bool = False) -> list[tuple[str, dict]]:
@@ -139,7 +142,6 @@ def configurations(quick: bool = False) -> list[Configuration]:
            S("A-cal-L1", "surface", "A", level=1),
            S("A-cal-relax5-L1", "surface", "A", level=1, heat="relaxation",
              heat_options={"sweeps": 5}),
-           S("T-cal-L1", "surface", "T", level=1),
            S("M-cal-L1", "surface", "M", level=1),
            S("fem-linear-L0", "fem", fem="linear", level=0),
            S("fem-linear-prefactored-L0", "fem", fem="linear_prefactored", level=0),
@@ -267,8 +269,6 @@ def _at_eval_points(X_eval, mesh, U):
 
 def _surface_run(cfg: Configuration, scene, ref: Reference, X_eval, cal: dict | None,
                  repeats: int, hold: float) -> dict:
-    from heatsim.loads import StepHold
-
     from experiments.scene import load_scene
 
     sc = load_scene(dict(scene.given, **{"geometry.level": cfg.level}), name=scene.name)
@@ -295,8 +295,8 @@ def _surface_run(cfg: Configuration, scene, ref: Reference, X_eval, cal: dict | 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             t0 = time.perf_counter()
-            traj = model.simulate(StepHold(F, hold, ref.direction), record_every=10 ** 9,
-                                  on_instability="return")
+            prot = Staircase((F,), hold, ref.direction, kinematic_ramp(model, (F,)))
+            traj = model.simulate(prot, record_every=10 ** 9, on_instability="return")
             walls.append(time.perf_counter() - t0)
         steps.append(traj.wall_time_per_step)
     U = _at_eval_points(X_eval, cm.mesh, np.asarray(traj.final_positions) - model.X)
@@ -416,7 +416,7 @@ def _calibrations(base, closures, out: Path, quick: bool, progress: bool,
                if c.role == "fit"]
         held = [(CaseModel(scenes[c.name], cl, tol), refs[c.name]) for c in cases
                 if c.role == "held_out"]
-        rec = calibrate(cl, fit, held, max_evaluations=8 if quick else 20,
+        rec = calibrate(cl, fit, held, max_evaluations=6 if quick else 20,
                         progress=progress, name=name)
         rec["reference"] = "SVK FEM, surface level 0, 3 radial layers, P1"
         save_calibration(rec, cal_dir)
@@ -426,10 +426,12 @@ def _calibrations(base, closures, out: Path, quick: bool, progress: bool,
 
 def run_study(out="results/pareto", quick: bool = False, repeats: int | None = None,
               progress: bool = True, reference_level: int | None = None,
-              hold: float = 5.0) -> pd.DataFrame:
+              hold: float = 5.0, only=None) -> pd.DataFrame:
     """Run every configuration on every validation scene; write the tables; return summary.
 
     reference_level : FEM surface level of the "finest SVK" reference (default 1; quick 0).
+    only : configuration names to (re)run; the other rows are kept from the stored
+    pareto.csv (all configurations when None or when no table is stored).
     """
     from experiments.build import build_mesh
     from experiments.store import atomic_write_csv, atomic_write_json
@@ -452,6 +454,12 @@ def run_study(out="results/pareto", quick: bool = False, repeats: int | None = N
         rsc = load_scene(dict(sc.given, **{"references.level": ref_level}), name=sc.name)
         refs[name] = svk_reference(rsc, cache_dir=out / "references", levels=[2, 4, 6, 8])
     X_eval = np.asarray(build_mesh(base).points)
+    kept = None
+    if only is not None and (out / "pareto.csv").exists():
+        kept = pd.read_csv(out / "pareto.csv")
+        names = {c.name for c in cfgs}
+        kept = kept[~kept["config"].isin(list(only)) & kept["config"].isin(names)]
+        cfgs = [c for c in cfgs if c.name in set(only)]
     jobs = [(c, s) for c in cfgs for s in scenes]
     bar = None
     if progress:
@@ -480,6 +488,11 @@ def run_study(out="results/pareto", quick: bool = False, repeats: int | None = N
     if bar is not None:
         bar.close()
     df = pd.DataFrame(rows)
+    if kept is not None:
+        order = [c.name for c in configurations(quick)]
+        df = pd.concat([kept, df], ignore_index=True)
+        df = df.sort_values("config", key=lambda c: c.map({n: i for i, n in enumerate(order)}),
+                            kind="stable").reset_index(drop=True)
     summary = summarise(df)
     atomic_write_csv(out / "pareto.csv", df)
     atomic_write_csv(out / "summary.csv", summary)
@@ -522,8 +535,10 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default="results/pareto")
     ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--only", default=None, help="comma-separated configurations to rerun")
     args = ap.parse_args(argv)
-    summary = run_study(args.out, quick=args.quick, progress=not args.no_progress)
+    only = args.only.split(",") if args.only else None
+    summary = run_study(args.out, quick=args.quick, progress=not args.no_progress, only=only)
     cols = ["config", "time_update", "time_step", "time_curve", "error", "error_max",
             "contact_error", "curve_error", "front"]
     with pd.option_context("display.width", 200, "display.max_columns", 20):

@@ -108,3 +108,27 @@ def test_bad_input():
     with pytest.raises(ParameterError, match="calibratable"):
         C.calibrate("L", [(None, None)])
     assert math.isclose(C.Staircase((0.1, 0.2), 2.0).duration, 4.0)
+
+
+def test_staircase_ramps_and_kinematic_ramp(base):
+    st = C.Staircase((0.1, 0.3), 1.0, DOWN, ramp=0.5)
+    assert [s.kind for s in st.segments] == ["ramp", "hold", "ramp", "hold"]
+    assert_allclose(st.level_ends, [1.5, 3.0])
+    assert st.segments[2].start == 0.1 and st.segments[2].end == 0.3
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        mT = C.CaseModel(base, "T").model()
+        mA = C.CaseModel(base, "A").model()
+    assert C.kinematic_ramp(mA, (0.2,)) == 0.0  # force-driven contact: no ramp needed
+    jump = 0.2 / mT.K_H
+    n = math.ceil(jump / (0.5 * mT.L_min))
+    assert C.kinematic_ramp(mT, (0.2,)) == (0.0 if n <= 1 else pytest.approx(
+        n * mT.time_step_bound(0.2)[0]))
+
+
+def test_relaxation_sweeps_reach_the_heat_solve(base):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cm = C.CaseModel(base, "A", {"heat": "relaxation", "heat_options": {"sweeps": 3}})
+        m = cm.model()
+    assert m.heat.sweeps == 3 and "sweeps" not in m.options.heat_options
