@@ -178,12 +178,16 @@ class HeatAnalogyModel:
         return self.options.anisotropy
 
     def _make_heat(self, kind, geometry=None):
-        from heatsim.heat_solves import make_heat_solve
+        from heatsim import heat_solves
         p = self.params
-        return make_heat_solve(kind, self.mesh, p.conductivity, p.capacity, self.supports,
-                               T0=p.T0, anisotropy=self._heat_anisotropy(),
-                               geometry=geometry or self.heat_geometry,
-                               **dict(self.options.heat_options))
+        opts = dict(self.options.heat_options)
+        if kind != self.heat_kind:  # the probe solve of the dt bound: common options only
+            common = getattr(heat_solves, "_COMMON_OPTIONS", ("weights",))
+            opts = {k: v for k, v in opts.items() if k in common}
+        return heat_solves.make_heat_solve(kind, self.mesh, p.conductivity, p.capacity,
+                                           self.supports, T0=p.T0,
+                                           anisotropy=self._heat_anisotropy(),
+                                           geometry=geometry or self.heat_geometry, **opts)
 
     def edge_weights_at(self, P):
         """w_ij for the weighted option (§8.15): fixed at rest, or on the current P."""
@@ -490,6 +494,12 @@ class HeatAnalogyModel:
                                      1e-8 * F_peak / float(self.damping.min()))
                     drift.rest_speed = rest_speed
                     drifting = (not equilibrium) and drift.drifting
+                    if drifting and self.closure.restoring:
+                        # a restoring closure is judged only over holds long against its
+                        # slowest relaxation time gamma_i / K_i (else: a transient, not drift)
+                        K = self.closure.stiffness(self.P, self.T)[mf]
+                        tau = float(np.max(self.damping[mf] / np.maximum(K, 1e-300)))
+                        drifting = seg.duration >= 50.0 * tau
                     while k_out < len(outs) and t >= outs[k_out] - 1e-12 * max(t, 1.0):
                         positions[float(outs[k_out])] = self.P.copy()
                         temps[float(outs[k_out])] = self.T.copy()

@@ -181,3 +181,12 @@ def test_numba_and_numpy_backends_give_the_same_run(closure):
     assert scale > 0
     assert_allclose(a.final_positions, b.final_positions, rtol=1e-12, atol=1e-12 * scale)
     assert_allclose(a.displacement, b.displacement, rtol=1e-10, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize(("heat", "heat_options"),
+                         [("relaxation", {"sweeps": 5}), ("explicit", {}), ("implicit", {})])
+def test_transient_heat_solves_with_their_options(heat, heat_options):
+    """Every heat solve runs; kind options do not leak into the steady probe of the dt bound."""
+    tr = model("A", heat=heat, heat_options=heat_options).simulate(StepHold(0.05, 0.05))
+    assert tr.status == "ok"
+    assert tr.displacement[-1] > 0
