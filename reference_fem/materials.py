@@ -67,7 +67,7 @@ class Material:
 
 def green_lagrange(F: np.ndarray) -> np.ndarray:
     """E = (F^T F - I) / 2 for ``F`` of shape ``(..., 3, 3)``."""
-    return 0.5 * (np.einsum("...ki,...kj->...ij", F, F) - np.eye(3))
+    return 0.5 * (np.matmul(np.swapaxes(F, -1, -2), F) - np.eye(3))
 
 
 def svk_second_pk(F: np.ndarray, material: Material) -> np.ndarray:
@@ -80,7 +80,7 @@ def svk_second_pk(F: np.ndarray, material: Material) -> np.ndarray:
 
 def svk_first_pk(F: np.ndarray, material: Material) -> np.ndarray:
     """First Piola-Kirchhoff stress P = F S (Pa), shape ``(..., 3, 3)``."""
-    return np.einsum("...ik,...kj->...ij", F, svk_second_pk(F, material))
+    return np.matmul(F, svk_second_pk(F, material))
 
 
 def svk_energy_density(F: np.ndarray, material: Material) -> np.ndarray:
@@ -186,14 +186,14 @@ class ElasticityAssembler:
     def kinematics(self, u: np.ndarray) -> Kinematics:
         """F = I + grad u, S(F) and det F at every quadrature point of every element."""
         U = u[self.edofs].reshape(len(self.edofs), self.n_local, 3)  # (M, N, 3)
-        G = np.einsum("mai,mqaj->mqij", U, self.dphi)
+        G = np.matmul(U.transpose(0, 2, 1)[:, None], self.dphi)  # (M, Q, 3, 3)
         F = G + np.eye(3)
         return Kinematics(F, svk_second_pk(F, self.material), np.linalg.det(F))
 
     def internal_force(self, kin: Kinematics) -> np.ndarray:
         """Internal force vector R_int(u) = int P : grad v dX (N), ``(n_dofs,)``."""
-        P = np.einsum("mqik,mqkj->mqij", kin.F, kin.S) * self.dx[:, :, None, None]
-        Re = np.einsum("mqij,mqaj->mai", P, self.dphi)
+        P = np.matmul(kin.F, kin.S) * self.dx[:, :, None, None]
+        Re = np.matmul(self.dphi, P.transpose(0, 1, 3, 2)).sum(axis=1)  # (M, N, 3)
         return np.bincount(self.edofs.ravel(), weights=Re.ravel(), minlength=self.n_dofs)
 
     def energy(self, kin: Kinematics) -> float:
@@ -218,9 +218,9 @@ class ElasticityAssembler:
             B = np.broadcast_to(np.eye(3), (M, Q, 3, 3))
             gSg = None
         else:
-            A = np.einsum("mqij,mqaj->mqai", kin.F, self.dphi)
-            B = np.einsum("mqik,mqjk->mqij", kin.F, kin.F)
-            gSg = np.einsum("mqaj,mqjk,mqbk->mqab", self.dphi, kin.S, self.dphi)
+            A = np.matmul(self.dphi, kin.F.transpose(0, 1, 3, 2))  # (M, Q, N, 3): F grad phi_a
+            B = np.matmul(kin.F, kin.F.transpose(0, 1, 3, 2))
+            gSg = np.matmul(np.matmul(self.dphi, kin.S), self.dphi.transpose(0, 1, 3, 2))
         Am = A.reshape(M, Q, n3)
         AA = np.matmul((Am * self.dx[:, :, None]).transpose(0, 2, 1), Am).reshape(M, N, 3, N, 3)
         Ke = (lam + 0.0) * AA + mu * AA.transpose(0, 1, 4, 3, 2)
