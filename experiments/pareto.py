@@ -137,6 +137,7 @@ def configurations(quick: bool = False) -> list[Configuration]:
            S("A-cal-halfdt", "surface", "A", safety=0.45),
            S("A-cal-symplectic", "surface", "A", integrator="symplectic_euler"),
            S("T-cal", "surface", "T"),
+           S("T-paper", "surface", "T", calibrated=False),
            S("E-default", "surface", "E", calibrated=False, hold=1.0),
            S("M-cal", "surface", "M"),
            S("A-cal-L1", "surface", "A", level=1),
@@ -279,7 +280,7 @@ def _surface_run(cfg: Configuration, scene, ref: Reference, X_eval, cal: dict | 
         opt.pop("heat")
     cm = CaseModel(sc, cfg.closure, opt)
     values = dict(cal["parameters"]) if (cfg.calibrated and cal) else None
-    if cfg.closure == "M" and values is None:
+    if cfg.closure == "M" and values is None:  # the uncalibrated baseline: tether K_c = K_H
         values = {"K_c": cm.default_model().K_H}
     # the load curve: staircase through the reference's levels
     model = cm.model(values)
@@ -499,6 +500,7 @@ def run_study(out="results/pareto", quick: bool = False, repeats: int | None = N
     atomic_write_csv(out / "front.csv", summary[summary["front"]])
     atomic_write_csv(out / "budgets.csv", budget_table(summary))
     meta = _metadata(quick, ref_level, refs, cals, time.perf_counter() - t_start, repeats)
+    meta["only"] = list(only) if only is not None else None
     atomic_write_json(out / "metadata.json", meta)
     return summary
 

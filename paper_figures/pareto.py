@@ -31,6 +31,7 @@ FAMILY_STYLE = {
     "A": {"color": "black", "marker": "o", "label": "HCA A (tethered)"},
     "A-paper": {"color": "#7f7f7f", "marker": "o", "label": "HCA A, paper defaults"},
     "T": {"color": "#2ca02c", "marker": "s", "label": "HCA T (target)"},
+    "T-paper": {"color": "#98df8a", "marker": "s", "label": "HCA T, paper defaults"},
     "E": {"color": "#9467bd", "marker": "^", "label": "HCA E (edge springs)"},
     "M": {"color": "#8c564b", "marker": "v", "label": "mass-spring"},
     "fem_linear": {"color": "#1f77b4", "marker": "D", "label": "FEM linear"},
@@ -42,8 +43,8 @@ def family(row) -> str:
     """The FAMILY_STYLE key of a summary row."""
     if row["kind"] == "fem":
         return "fem_svk" if row["fem"] == "svk" else "fem_linear"
-    if row["closure"] == "A" and str(row["calibrated"]).lower() in ("false", "0"):
-        return "A-paper"
+    if row["closure"] in ("A", "T") and str(row["calibrated"]).lower() in ("false", "0"):
+        return f"{row['closure']}-paper"
     return str(row["closure"])
 
 
@@ -84,7 +85,7 @@ def draw(results_dir="results", out_dir=DEFAULT_OUT) -> list[Path]:
     for b in (1e-3, 1e-2, 1e-1, 1.0):
         axes[0].axvline(b, color="#cccccc", linewidth=0.5, zorder=1)
     axes[0].set_ylabel("mean relative RMS error vs finest SVK")
-    axes[0].legend(loc="best", fontsize=6)
+    axes[0].legend(loc="center left", fontsize=6)
     fig.tight_layout()
     prov = {"scenes": ["validation_superquadric (pareto cases)"], "run_ids": [],
             "files": [str(path)]}
