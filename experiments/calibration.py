@@ -276,8 +276,13 @@ class CaseModel:
 
     def __init__(self, scene, closure: str | None = None, option_changes: dict | None = None):
         import heatsim.mass_spring  # noqa: F401  (registers closure "M")
-        from experiments.build import (build_contact, build_mesh, build_options,
-                                       build_parameters, build_supports)
+        from experiments.build import (
+            build_contact,
+            build_mesh,
+            build_options,
+            build_parameters,
+            build_supports,
+        )
 
         self.scene = scene
         self.mesh = build_mesh(scene)

@@ -32,9 +32,19 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from experiments.calibration import (CaseModel, Reference, Staircase, calibrate, case_errors,
-                                     kinematic_ramp, case_scene, quasi_static_response,
-                                     save_calibration, standard_cases, svk_reference)
+from experiments.calibration import (
+    CaseModel,
+    Reference,
+    Staircase,
+    calibrate,
+    case_errors,
+    case_scene,
+    kinematic_ramp,
+    quasi_static_response,
+    save_calibration,
+    standard_cases,
+    svk_reference,
+)
 
 __all__ = [
     "SCENE",
@@ -315,8 +325,14 @@ def _surface_run(cfg: Configuration, scene, ref: Reference, X_eval, cal: dict | 
 
 
 def _fem_run(cfg: Configuration, scene, ref: Reference, X_eval, repeats: int) -> dict:
-    from experiments.build import build_contact, build_mesh, build_solid, build_supports
-    from experiments.build import fem_surface, load_direction
+    from experiments.build import (
+        build_contact,
+        build_mesh,
+        build_solid,
+        build_supports,
+        fem_surface,
+        load_direction,
+    )
     from experiments.scene import load_scene
     from reference_fem.loads import ForceLoad, contact_patch
     from reference_fem.materials import Material

@@ -25,7 +25,8 @@ def _synthetic(cm, values, forces=(0.05, 0.1), scale=1.0):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         d, U, tr = C.quasi_static_response(cm.model(values), forces, DOWN)
-    assert tr.status == "ok" and tr.equilibrium
+    assert tr.status == "ok"
+    assert tr.equilibrium
     return C.Reference("synthetic", np.asarray(forces), scale * d, scale * U, DOWN)
 
 
@@ -61,7 +62,8 @@ def test_held_out_errors_are_reported_not_fitted(base):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         rec = C.calibrate("T", [(cm, fit)], [(cm, held)], max_evaluations=20)
-    assert rec["fit_cases"] == ["synthetic"] and rec["held_out_cases"] == ["held"]
+    assert rec["fit_cases"] == ["synthetic"]
+    assert rec["held_out_cases"] == ["held"]
     assert_allclose(rec["held_out_errors"]["held"]["contact"], (1 - 1.5) / 1.5, rtol=1e-3)
 
 
@@ -86,7 +88,8 @@ def test_reference_from_fem_result():
     ref = C.reference_from_fem("c", res, n, DOWN, levels=[2, 4])
     assert_allclose(ref.forces, [0.1, 0.2])
     assert_allclose(ref.displacement, [0.005, 0.01])
-    assert ref.field.shape == (n, 3) and ref.scale == pytest.approx(0.01)
+    assert ref.field.shape == (n, 3)
+    assert ref.scale == pytest.approx(0.01)
 
 
 def test_store_roundtrip_and_apply(tmp_path, base):
@@ -97,7 +100,8 @@ def test_store_roundtrip_and_apply(tmp_path, base):
     assert back == rec
     assert C.load_calibration(str(path)) == rec
     p = C.calibrated_parameters(C.CaseModel(base, "A").params, back)
-    assert p.K_c == 70.0 and p.young == 4000.0
+    assert p.K_c == 70.0
+    assert p.young == 4000.0
     with pytest.raises(SceneError, match="not found"):
         C.load_calibration("missing", tmp_path)
 
@@ -114,7 +118,8 @@ def test_staircase_ramps_and_kinematic_ramp(base):
     st = C.Staircase((0.1, 0.3), 1.0, DOWN, ramp=0.5)
     assert [s.kind for s in st.segments] == ["ramp", "hold", "ramp", "hold"]
     assert_allclose(st.level_ends, [1.5, 3.0])
-    assert st.segments[2].start == 0.1 and st.segments[2].end == 0.3
+    assert st.segments[2].start == 0.1
+    assert st.segments[2].end == 0.3
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         mT = C.CaseModel(base, "T").model()
@@ -131,4 +136,5 @@ def test_relaxation_sweeps_reach_the_heat_solve(base):
         warnings.simplefilter("ignore")
         cm = C.CaseModel(base, "A", {"heat": "relaxation", "heat_options": {"sweeps": 3}})
         m = cm.model()
-    assert m.heat.sweeps == 3 and "sweeps" not in m.options.heat_options
+    assert m.heat.sweeps == 3
+    assert "sweeps" not in m.options.heat_options

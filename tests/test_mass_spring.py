@@ -69,7 +69,8 @@ def test_zero_load_zero_motion_and_no_heat(setup):
 def test_equilibrium_force_balance_and_small_load_linearity(setup):
     m = _model(setup)
     tr1 = m.simulate(StepHold(0.01, 5.0))
-    assert tr1.equilibrium and tr1.status == "ok"
+    assert tr1.equilibrium
+    assert tr1.status == "ok"
     bk = m.bookkeeping()
     assert_allclose(bk["sum_free_g"], [0.0, 0.0, -0.01], atol=1e-7)
     d1 = tr1.displacement[-1]

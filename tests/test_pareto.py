@@ -42,7 +42,8 @@ def test_summary_and_budget_table():
     b = PA.budget_table(s, (1e-4, 1e-3, 1e-2, 1.0))
     assert b["config"].tolist() == ["(none)", "fast", "mid", "slow"]
     md = PA.budget_markdown(s, (1e-4, 1e-3, 1e-2, 1.0))
-    assert md.count("\n") == 5 and "| 1 ms | fast | 50.5 %" in md
+    assert md.count("\n") == 5
+    assert "| 1 ms | fast | 50.5 %" in md
 
 
 @pytest.fixture(scope="module")
@@ -62,11 +63,14 @@ def test_surface_run_against_a_model_made_reference(small_scene, scale):
         d, U, _ = quasi_static_response(cm.model(), (0.01, 0.02), down)
         ref = Reference("self", np.array([0.01, 0.02]), scale * d, scale * U, down)
         r = PA._surface_run(cfg, small_scene, ref, np.asarray(cm.mesh.points), None, 1, 5.0)
-    assert r["status"] == "ok" and r["equilibrium"]
+    assert r["status"] == "ok"
+    assert r["equilibrium"]
     rel = np.sqrt(np.mean(np.sum(U**2, axis=1))) / abs(d[-1])  # rms |u| / |u_contact|
     assert_allclose(r["field_rms"], (1.0 - 1.0 / scale) * rel, atol=1e-5)
     assert_allclose(r["contact"], 1.0 / scale - 1.0, atol=1e-5)
-    assert r["time_update"] > 0 and r["time_step"] > 0 and r["n_nodes"] == 102
+    assert r["time_update"] > 0
+    assert r["time_step"] > 0
+    assert r["n_nodes"] == 102
 
 
 def test_figure_reads_results_only(tmp_path):
@@ -94,4 +98,5 @@ def test_report_section_from_summary_file(tmp_path):
     PA.summarise(_rows()).to_csv(tmp_path / "pareto" / "summary.csv", index=False)
     text = PA.report_section(tmp_path)
     assert text.startswith("## Speed against error")
-    assert "| 10 ms | mid | 20.5 %" in text and "| slow | 500 ms |" in text
+    assert "| 10 ms | mid | 20.5 %" in text
+    assert "| slow | 500 ms |" in text
