@@ -113,7 +113,8 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
         bar = tqdm(total=len(sweep.scenes), initial=n_done, desc=sweep.name, unit="run",
                    dynamic_ncols=True, file=sys.stderr)
         bar.set_postfix(failed=0)
-    ex = make_executor(workers, dask)
+    # a pool costs seconds of start-up (spawned workers import the solvers): not for one run
+    ex = make_executor(min(workers, max(len(todo), 1)), dask)
     t0 = time.perf_counter()
     try:
         tasks = [(s.run_id, (run_fn, s.to_dict())) for s in todo]
