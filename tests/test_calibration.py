@@ -138,3 +138,32 @@ def test_relaxation_sweeps_reach_the_heat_solve(base):
         m = cm.model()
     assert m.heat.sweeps == 3
     assert "sweeps" not in m.options.heat_options
+
+
+def test_calibrate_command_wiring_with_synthetic_references(tmp_path, monkeypatch):
+    """The command: scene file -> fit/held-out cases -> JSON; references made by T itself."""
+    scene = tmp_path / "s.toml"
+    text = open("experiments/scenes/validation_superquadric.toml").read()
+    scene.write_text(text.replace("n_u = 20", "n_u = 10").replace("n_v = 20", "n_v = 10"))
+
+    def fake_reference(sc, kind="svk", cache_dir=None, levels=None):
+        cm = C.CaseModel(sc, "T")
+        d_hat = np.array([0.0, 0.0, -1.0 if sc["load.direction"] == "compressive" else 1.0])
+        forces = (sc["load.peak"],)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            d, U, _ = C.quasi_static_response(cm.model({"young": 8000.0}), forces, d_hat)
+        return C.Reference(sc.name, np.asarray(forces), d, U, d_hat)
+
+    monkeypatch.setattr(C, "svk_reference", fake_reference)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        recs = C.calibrate_command(scene, quick=True, out=tmp_path / "cal", closures=["T"],
+                                   progress=False)
+    n = "validation_superquadric"  # the scene's own name key
+    rec = C.load_calibration(f"{n}-T", tmp_path / "cal")
+    assert rec == recs[0]
+    assert_allclose(rec["parameters"]["young"], 8000.0, rtol=1e-3)
+    assert rec["fit_cases"] == [f"{n}-small", f"{n}-large"]
+    assert rec["held_out_cases"] == [f"{n}-other_direction"]
+    assert rec["held_out_errors"][f"{n}-other_direction"]["field_rms"] < 1e-4
