@@ -98,7 +98,7 @@ def test_huge_mass_ratio_picks_the_light_node_and_stays_finite(plate):
     # forward Euler, underdamped: theta gamma / K does not depend on m, so the heavy nodes
     # do not shorten the step (the same bound as with uniform light masses)
     dt_light = _model(plate).time_step_bound(0.02)[0]
-    assert which == "mechanics" and 0.0 < dt <= dt_light * (1 + 1e-12)
+    assert which == "mechanics" and dt == pytest.approx(dt_light, rel=1e-12)
     tr = mdl.simulate(StepHold(0.02, 0.2))
     assert tr.status == "ok"
     _pinned_and_finite(tr, plate)
