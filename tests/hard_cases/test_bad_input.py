@@ -128,7 +128,8 @@ def test_missing_scene_file_exits_two(tmp_path, capsys):
 def test_python_api_scene_errors_are_scene_errors(tiny_scene, overrides, match):
     with pytest.raises(SceneError, match=match) as ei:
         load_scene(tiny_scene, overrides=overrides)
-    assert isinstance(ei.value, ParameterError) and isinstance(ei.value, HeatsimError)
+    assert isinstance(ei.value, ParameterError)
+    assert isinstance(ei.value, HeatsimError)
     load_scene(tiny_scene)  # the unperturbed scene is valid
 
 

@@ -67,7 +67,8 @@ def _check_store_is_sound(out: Path, all_ids: set[str]) -> set[str]:
     ids = set()
     for rec in (out / "runs").glob("*.json"):
         data = json.loads(rec.read_text())  # a truncated record would not parse
-        assert data["row"]["run_id"] == rec.stem and rec.stem in all_ids
+        assert data["row"]["run_id"] == rec.stem
+        assert rec.stem in all_ids
         assert data["row"]["status"] == "ok"
         assert len(data["curves"]["time"]) == 5
         f = np.load(out / "fields" / f"{rec.stem}.npz")  # written before the record
@@ -113,11 +114,13 @@ def test_sweep_killed_at_random_moments_completes_on_rerun(tmp_path):
             break
     assert seen[0] < len(all_ids), "the first kill came after the sweep had finished"
     runs = run_sweep(sweep, out, run_fn=slow_fake_run, progress=False)
-    assert sorted(runs["run_id"]) == sorted(all_ids) and runs["run_id"].is_unique
+    assert sorted(runs["run_id"]) == sorted(all_ids)
+    assert runs["run_id"].is_unique
     assert (runs["status"] == "ok").all()
     assert _check_store_is_sound(out, all_ids) == all_ids
     curves = pd.read_csv(out / "curves.csv")
-    assert curves.groupby("run_id").size().eq(5).all() and curves["run_id"].nunique() == 12
+    assert curves.groupby("run_id").size().eq(5).all()
+    assert curves["run_id"].nunique() == 12
     # the resumed tables equal a fresh uninterrupted sweep, bit for bit (timings aside)
     fresh = tmp_path / "fresh"
     run_sweep(sweep, fresh, run_fn=slow_fake_run, progress=False)
@@ -152,9 +155,11 @@ def test_run_over_the_time_limit_is_recorded_as_failed(tmp_path):
                      time_limit=1.0)
     assert time.perf_counter() - t0 < 20.0  # the hanging run is stopped, not waited for
     st = runs.set_index("model.damping")
-    assert st.loc[1.0, "status"] == "ok" and st.loc[2.0, "status"] == "ok"
+    assert st.loc[1.0, "status"] == "ok"
+    assert st.loc[2.0, "status"] == "ok"
     assert st.loc[99.0, "status"] == "failed"
-    assert "time limit" in st.loc[99.0, "message"] and "1" in st.loc[99.0, "message"]
+    assert "time limit" in st.loc[99.0, "message"]
+    assert "1" in st.loc[99.0, "message"]
 
 
 def _failing_sweep(tmp_path: Path) -> Path:
@@ -174,7 +179,8 @@ def test_sweep_with_a_failed_run_exits_one_with_a_summary(tmp_path, capsys):
     runs = pd.read_csv(out / "runs.csv")
     assert sorted(runs["status"]) == ["failed", "ok"]  # the other run was finished
     assert "TimeStepError" in runs.loc[runs["status"] == "failed", "message"].iloc[0]
-    assert "failed: 1" in captured.out and "ok: 1" in captured.out  # the summary
+    assert "failed: 1" in captured.out
+    assert "ok: 1" in captured.out
     assert code == 1
 
 
@@ -202,7 +208,8 @@ def test_real_runs_are_bit_identical_with_one_two_workers_and_dask(tmp_path):
                                   dashboard_address=None) as cluster:
         run_sweep(sw, tmp_path / "dask", dask=cluster.scheduler_address, progress=False)
     ref_runs, ref_curves = _str_tables(tmp_path / "serial")
-    assert len(ref_runs) == 4 and (ref_runs["status"] == "ok").all()
+    assert len(ref_runs) == 4
+    assert (ref_runs["status"] == "ok").all()
     assert len(ref_curves) > 1000
     for name in ("pool", "dask"):
         runs, curves = _str_tables(tmp_path / name)

@@ -35,7 +35,8 @@ def test_newton_failure_is_cut_back_and_converges_to_the_same_state(blob):
     load = ForceLoad((0.0, 0.0, -0.5))
     cut = solve_svk(solid, MAT, sup, top, load, n_steps=1, options=NewtonOptions(max_iterations=5))
     assert cut.info["cutbacks"] == [2]
-    assert max(cut.info["relative_residual"]) <= 1e-8 and min(cut.info["min_detF"]) > 0
+    assert max(cut.info["relative_residual"]) <= 1e-8
+    assert min(cut.info["min_detF"]) > 0
     ref = solve_svk(solid, MAT, sup, top, load, n_steps=1)
     assert ref.info["cutbacks"] == [0]
     assert_allclose(cut.displacement, ref.displacement, rtol=1e-6)
@@ -68,7 +69,8 @@ def test_nearly_incompressible_p1_locks_against_p2(blob):
                              ForceLoad((0.0, 0.0, -0.05)), order=order)
             u[nu, order] = r.displacement[-1]
     assert all(v > 0 for v in u.values())
-    assert u[0.3, 1] < u[0.3, 2] and u[0.49, 1] < u[0.49, 2]  # P1 is stiffer
+    assert u[0.3, 1] < u[0.3, 2]
+    assert u[0.49, 1] < u[0.49, 2]
     ratio_p1 = u[0.49, 1] / u[0.3, 1]
     ratio_p2 = u[0.49, 2] / u[0.3, 2]
     assert_allclose(ratio_p2, 0.80, atol=0.02)

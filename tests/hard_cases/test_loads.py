@@ -59,7 +59,8 @@ def test_closure_T_step_far_beyond_an_edge_is_a_named_jump_error(plate):
     with pytest.raises(StabilityError, match=rf"node {plate[2]} moves [0-9.e-]+ m in one step at "
                        r"step 1, more than the edge length") as ei:
         mdl.simulate(StepHold(F, 0.3))
-    assert ei.value.step == 1 and ei.value.node == plate[2]
+    assert ei.value.step == 1
+    assert ei.value.node == plate[2]
 
 
 def test_svk_uniaxial_compression_limit_point_formula():
@@ -81,7 +82,8 @@ def test_force_ramp_faster_than_one_step(plate):
     mdl = _model(plate)
     dt = mdl.time_step_bound(0.02)[0]
     tr = mdl.simulate(ForceRamp(rate=0.02 / (0.01 * dt), peak=0.02, hold=0.3))
-    assert tr.status == "ok" and tr.dt == pytest.approx(dt, rel=1e-12)
+    assert tr.status == "ok"
+    assert tr.dt == pytest.approx(dt, rel=1e-12)
     assert_allclose(tr.times[1], 0.01 * dt, rtol=1e-9)  # the ramp step is cut to the segment
     assert_allclose(tr.force[-1], 0.02, rtol=1e-12)
     assert_allclose(tr.displacement[-1], 0.02 / mdl.K_H, rtol=1e-3)
@@ -95,14 +97,15 @@ def test_displacement_control_far_faster_than_the_step(plate):
     tr = mdl.simulate(DisplacementControl(rate=1e3, peak=2e-3, hold=0.3))
     assert tr.status == "ok"
     assert_allclose(tr.displacement[-1], 2e-3, rtol=1e-12)
-    assert np.isfinite(tr.force).all() and tr.force[-1] > 0
+    assert np.isfinite(tr.force).all()
+    assert tr.force[-1] > 0
     assert_allclose(tr.final_positions[sup], mesh.points[sup], rtol=0, atol=0)
 
 
-@pytest.mark.xfail(strict=True, reason="false DriftWarning: the detector compares only the "
-                   "last two of 4 windows (ratio 0.5), so a geometrically decaying speed over a "
-                   "short hold counts as drift: heatsim/integrate.py:DriftDetector.drifting")
 def test_short_hold_of_a_settling_closure_A_is_not_drift(plate):
+    """A 0.05 s hold (26 steps) of closure A: the speed decays geometrically; no DriftWarning
+    (regression: fixed in heatsim/model.py, drift of a restoring closure judged only over
+    holds >= 50 gamma/K)."""
     mdl = _model(plate)
     with warnings.catch_warnings():
         warnings.simplefilter("error", DriftWarning)

@@ -66,7 +66,8 @@ def test_duplicated_pole_nodes_are_named_coincident():
         SurfaceMesh(P, F)
     P[n, 2] += 0.5 * m.mean_edge_length()  # perturbed: two distinct nodes are no longer an
     split = SurfaceMesh(P, F)  # error; the split fan is a valid open surface with a slit
-    assert not split.is_closed and split.boundary_nodes.size > 0
+    assert not split.is_closed
+    assert split.boundary_nodes.size > 0
 
 
 def test_grid_with_a_duplicated_node_is_named():
@@ -117,7 +118,8 @@ def test_obtuse_triangles_warn_and_the_model_stays_finite():
     with pytest.warns(MeshQualityWarning, match=rf"{n_neg} edge\(s\) with negative cotangent"):
         mdl = HeatAnalogyModel(m, sup, top, PARAMS, ModelOptions(geometry="rest"))
     tr = mdl.simulate(StepHold(0.02, 0.05))
-    assert tr.status == "ok" and np.isfinite(tr.final_positions).all()
+    assert tr.status == "ok"
+    assert np.isfinite(tr.final_positions).all()
     assert_allclose(tr.final_positions[sup], m.points[sup], rtol=0, atol=0)
     assert tr.displacement[-1] > 0
     with warnings.catch_warnings():

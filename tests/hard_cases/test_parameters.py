@@ -32,7 +32,8 @@ def _model(plate, params=PARAMS, **opts):
 
 def _pinned_and_finite(tr, plate):
     mesh, sup, _ = plate
-    assert np.isfinite(tr.final_positions).all() and np.isfinite(tr.temperature).all()
+    assert np.isfinite(tr.final_positions).all()
+    assert np.isfinite(tr.temperature).all()
     assert_allclose(tr.final_positions[sup], mesh.points[sup], rtol=0, atol=0)
 
 
@@ -81,8 +82,10 @@ def test_tiny_damping_stops_at_max_steps_with_a_named_status(plate):
     status 'truncated', a message naming max_steps and the time reached, a finite state."""
     mdl = _model(plate, PARAMS.with_values(damping=1e-9), max_steps=500)
     tr = mdl.simulate(StepHold(0.02, 0.1))
-    assert tr.status == "truncated" and tr.n_steps == 500
-    assert "max_steps=500" in tr.message and "of 0.1 s" in tr.message
+    assert tr.status == "truncated"
+    assert tr.n_steps == 500
+    assert "max_steps=500" in tr.message
+    assert "of 0.1 s" in tr.message
     assert 0 < tr.dt < 1e-10
     _pinned_and_finite(tr, plate)
 
@@ -98,7 +101,8 @@ def test_huge_mass_ratio_picks_the_light_node_and_stays_finite(plate):
     # forward Euler, underdamped: theta gamma / K does not depend on m, so the heavy nodes
     # do not shorten the step (the same bound as with uniform light masses)
     dt_light = _model(plate).time_step_bound(0.02)[0]
-    assert which == "mechanics" and dt == pytest.approx(dt_light, rel=1e-12)
+    assert which == "mechanics"
+    assert dt == pytest.approx(dt_light, rel=1e-12)
     tr = mdl.simulate(StepHold(0.02, 0.2))
     assert tr.status == "ok"
     _pinned_and_finite(tr, plate)
@@ -129,7 +133,8 @@ def test_force_beyond_snap_through_is_a_named_stability_error(plate):
     with pytest.raises(StabilityError, match=r"face \d+ \(nodes \[\d+, \d+, \d+\]\) inverted "
                        r"at step \d+ \(n_t . n_t0 < 0") as ei:
         mdl.simulate(StepHold(F, 0.5))
-    assert ei.value.step > 0 and ei.value.node is not None
+    assert ei.value.step > 0
+    assert ei.value.node is not None
     tr = _model(plate).simulate(StepHold(0.1 * _snap_force(mdl), 0.5))
     assert tr.status == "ok"
 
@@ -142,13 +147,12 @@ def test_force_near_snap_through_warns_first(plate):
         mdl.simulate(StepHold(2.0 * _snap_force(mdl), 0.5), on_instability="return")
 
 
-@pytest.mark.filterwarnings("ignore::heatsim.errors.DriftWarning")  # the false drift of
-# test_loads.py::test_short_hold_of_a_settling_closure_A_is_not_drift
 def test_time_step_exactly_at_the_bound_is_accepted_and_just_above_refused(plate):
     F = 0.02
     dt, node, _ = _model(plate).time_step_bound(F)
     tr = _model(plate, dt=dt).simulate(StepHold(F, 0.05))
-    assert tr.status == "ok" and tr.dt == dt
+    assert tr.status == "ok"
+    assert tr.dt == dt
     with pytest.raises(TimeStepError, match=rf"exceeds the forward_euler stability bound .* "
                        rf"at node {node}: m=.*gamma=.*K="):
         _model(plate, dt=dt * (1 + 1e-9)).simulate(StepHold(F, 0.05))

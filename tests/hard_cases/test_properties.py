@@ -52,12 +52,17 @@ def test_perturbed_superquadric_meshes_are_valid_or_a_named_mesh_error(shape):
     try:
         m = _mesh(*shape)
     except MeshError as e:
-        assert any(w in str(e) for w in ("face ", "node", "edge")), str(e)
+        err = str(e)
+    else:
+        err = None
+    if err is not None:  # a named mesh error is an allowed outcome
+        assert any(w in err for w in ("face ", "node", "edge")), err
         event("MeshError")
         return
     event("valid mesh")
     A = m.control_areas()
-    assert np.isfinite(A).all() and (A > 0).all()
+    assert np.isfinite(A).all()
+    assert (A > 0).all()
     np.testing.assert_allclose(A.sum(), m.face_areas().sum(), rtol=1e-10)
     assert np.isfinite(m.edge_weights()).all()
 
@@ -96,14 +101,20 @@ def test_random_models_never_nan_and_never_move_a_support(shape, p):
             direction = (0.0, 0.0, 1.0 if p["tensile"] else -1.0)
             tr = mdl.simulate(StepHold(F, 0.02, direction=direction))
         except HeatsimError as e:  # one of the toolkit's errors, with a message
-            assert str(e).strip()
-            event(type(e).__name__)
-            return
+            err = e
+        else:
+            err = None
+    if err is not None:
+        assert str(err).strip()
+        event(type(err).__name__)
+        return
     event(f"status {tr.status}")
     assert tr.status in ("ok", "truncated")
     P = tr.final_positions
-    assert np.isfinite(P).all() and np.isfinite(tr.temperature).all()
-    assert np.isfinite(tr.force).all() and np.isfinite(tr.displacement).all()
+    assert np.isfinite(P).all()
+    assert np.isfinite(tr.temperature).all()
+    assert np.isfinite(tr.force).all()
+    assert np.isfinite(tr.displacement).all()
     np.testing.assert_array_equal(P[sup], mesh.points[sup])  # pinned exactly
     np.testing.assert_allclose(tr.temperature[sup], 0.0, rtol=0, atol=0)  # T = T0 on B
     if F == 0.0:  # zero load gives zero motion (§9)
