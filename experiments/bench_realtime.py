@@ -15,8 +15,11 @@ the model is the same up to the node numbering).
 from __future__ import annotations
 
 import gc
+import json
 import os
 import platform
+import subprocess
+import sys
 import tempfile
 import time
 import warnings
@@ -39,6 +42,7 @@ from heatsim.parameters import ModelOptions, ModelParameters
 from heatsim.shapes import resolution_for_nodes, superquadric_trimesh, support_bottom, top_node
 
 __all__ = ["run_scaling_bench", "run_haptic_bench", "run_active_region_bench",
+           "run_dense_gauss_bench",
            "machine_info", "bench_scene", "write_csv_atomic", "BENCH_DIR"]
 
 BENCH_DIR = Path(__file__).resolve().parent.parent / "results" / "bench"
@@ -150,23 +154,79 @@ def _force(model, frac=0.05):
 # ------------------------------------------------------------------------------ scaling
 def _dense_gauss_step(model, repeats: int) -> tuple[float, float]:
     """One step of the paper's scheme: dense Gaussian elimination of the steady heat system
-    on the current geometry (factor + solve, no reuse; the seed's O(N^3) bottleneck)."""
+    on the current geometry (LU factor + solve, no reuse; the seed's O(N^3) bottleneck).
+    Returns the median wall and *process* CPU time (all BLAS threads counted, so the figure
+    is the single-core-equivalent cost)."""
     heat = model.heat
     f = heat._free
     K = heat._K.toarray()[np.ix_(f, f)]
     b = np.zeros(f.size)
     b[np.searchsorted(f, model.contact)] = 1.0
-
-    def solve():
+    w, c = [], []
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
         sla.lu_solve(sla.lu_factor(K, overwrite_a=False, check_finite=False), b,
                      check_finite=False)
-    return _time_batches(solve, repeats)
+        c.append(time.process_time() - c0)
+        w.append(time.perf_counter() - t0)
+    return float(np.median(w)), float(np.median(c))
+
+
+def _dense_gauss_one_thread(n_nodes: int, heat: str, repeats: int) -> tuple[float, float]:
+    """`_dense_gauss_step` in a child process with BLAS limited to one thread (set before
+    numpy loads; a multi-threaded BLAS on a loaded machine spins and inflates its CPU time
+    ~70x at 281 unknowns). Returns (wall, CPU) seconds."""
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
+               MKL_NUM_THREADS="1")
+    code = ("import json, warnings; warnings.simplefilter('ignore');"
+            "from experiments.bench_realtime import bench_scene, _dense_gauss_step;"
+            f"m = bench_scene({int(n_nodes)}, 'A', {heat!r});"
+            f"print(json.dumps(_dense_gauss_step(m, {int(repeats)})))")
+    root = Path(__file__).resolve().parent.parent
+    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=root, check=True,
+                         capture_output=True, text=True).stdout
+    w, c = json.loads(out.strip().splitlines()[-1])
+    return float(w), float(c)
+
+
+def run_dense_gauss_bench(quick: bool = False, out_dir: Path | None = None) -> pd.DataFrame:
+    """Fused step vs the paper's dense Gaussian elimination per step at the paper's 400
+    nodes and at 3,200 nodes, in one run (closure A; steady and relaxation heat), both on
+    one core (BLAS in a one-thread child process). Writes results/bench/dense_gauss.csv."""
+    rows = []
+    mach = machine_info()
+    for N in (400, 3_200):
+        for heat in ("steady", "relaxation"):
+            model = bench_scene(N, "A", heat)
+            fs = FusedStepper(model)
+            F = _force(model)
+            fs.advance(F, 1e-3, 3)
+            k = 5000 if N == 400 else 500
+
+            def batch(fs=fs, F=F, k=k):
+                fs.advance(F, 1e-3, k)
+            w, c = [], []
+            for _ in range(3 if quick else 5):
+                t0, c0 = time.perf_counter(), time.process_time()
+                batch()
+                c.append(time.process_time() - c0)
+                w.append(time.perf_counter() - t0)
+            cpu, wall = float(np.median(c)) / k, float(np.median(w)) / k
+            w_g, c_g = _dense_gauss_one_thread(N, heat, 3 if (quick or N > 400) else 15)
+            rows.append(dict(bench="dense_gauss", n_nodes=model.n, n_free=int(model.free.sum()),
+                             closure="A", heat=heat, fused_cpu_per_step_s=cpu,
+                             fused_wall_per_step_s=wall, dense_gauss_cpu_per_step_s=c_g,
+                             dense_gauss_wall_per_step_s=w_g,
+                             ratio_cpu=c_g / cpu, ratio_wall=w_g / wall, **mach))
+    df = pd.DataFrame(rows)
+    write_csv_atomic(df, "dense_gauss", out_dir)
+    return df
 
 
 def run_scaling_bench(quick: bool = False, out_dir: Path | None = None) -> pd.DataFrame:
-    """Per-step cost of the fused step vs N (relaxation / explicit x A / L, and steady at the
-    paper's size), the model.step reference at small N, and the dense-Gauss ratio at 400 and
-    3,200 nodes. Writes results/bench/scaling.csv."""
+    """Per-step cost of the fused step vs N (relaxation / explicit x A / L, and steady up to
+    40,000 nodes) and the model.step reference up to 40,000 nodes. Writes
+    results/bench/scaling.csv. The dense-Gauss ratio: `run_dense_gauss_bench`."""
     sizes = [400, 10_000, 40_000] if quick else [400, 3_200, 10_000, 40_000, 160_000,
                                                   640_000, 1_000_000]
     rows = []
@@ -198,26 +258,8 @@ def run_scaling_bench(quick: bool = False, out_dir: Path | None = None) -> pd.Da
                     3)
                 row["model_step_cpu_per_step_s"] = cpu_r / kr
                 row["speedup_vs_model_step"] = (cpu_r / kr) / (cpu / k)
-            if N in (400, 3_200) and closure == "A" and heat in ("steady", "relaxation"):
-                w_g, c_g = _dense_gauss_step(model, 3 if N > 400 else 20)
-                row["dense_gauss_cpu_per_step_s"] = c_g
-                row["ratio_dense_gauss_over_fused"] = c_g / (cpu / k)
             rows.append(row)
             del model, fs
-        if N == 3_200:  # steady at 3,200 for the dense-Gauss comparison of the same physics
-            model = bench_scene(N, "A", "steady")
-            fs = FusedStepper(model)
-            F = _force(model)
-            fs.advance(F, 1e-3, 3)
-            wall, cpu = _time_batches(lambda: fs.advance(F, 1e-3, 500), 5)
-            w_g, c_g = _dense_gauss_step(model, 3)
-            rows.append(dict(bench="fused", n_nodes=model.n, closure="A", heat="steady",
-                             steps_per_batch=500, wall_per_step_s=wall / 500,
-                             cpu_per_step_s=cpu / 500,
-                             us_per_1000_nodes_cpu=cpu / 500 * 1e6 / (model.n / 1000),
-                             steps_per_s_cpu=500 / cpu, refreshes=fs.stats["refreshes"],
-                             dense_gauss_cpu_per_step_s=c_g,
-                             ratio_dense_gauss_over_fused=c_g / (cpu / 500), **mach))
     df = pd.DataFrame(rows)
     write_csv_atomic(df, "scaling", out_dir)
     return df
@@ -315,7 +357,7 @@ def run_active_region_bench(quick: bool = False, out_dir: Path | None = None) ->
             path = X[None] - (0.3 * full.L_min * np.minimum(1.0, np.arange(1, n_steps + 1)
                                                             / (0.5 * n_steps)))[:, None] * nrm
 
-            def press(stepper, model, k_max):
+            def press(stepper, model, k_max, path=path, X=X, dt=dt, c=c):
                 out = []
                 for p in path[:k_max]:
                     out.append(stepper.advance(model.K_H * (p - X), dt, target=p,
@@ -347,10 +389,9 @@ def run_active_region_bench(quick: bool = False, out_dir: Path | None = None) ->
 
 
 if __name__ == "__main__":  # pragma: no cover
-    import sys
-
     q = "--quick" in sys.argv
-    for fn in (run_haptic_bench, run_active_region_bench, run_scaling_bench):
+    for fn in (run_haptic_bench, run_active_region_bench, run_scaling_bench,
+               run_dense_gauss_bench):
         if len(sys.argv) > 1 and sys.argv[-1] not in ("--quick", fn.__name__):
             continue
         t = time.time()

@@ -471,7 +471,7 @@ def _steps_numpy(n_steps, mode, sweeps, omega, K, Kd_diag, hg, c, Qc, n_sub, u, 
                  theta, T, T0, inc_rows, adj_k_edge, edges, literal, kv, P, V, X, g, kappa,
                  tether, inv_m, gamma, dt, pinned, F, symplectic, kin, target, target_vel,
                  R, v2, P_ref, tol2, Lmin2, out, incidence):
-    """Numpy twin of `_steps_full_py` / `_steps_region_py` (vectorised per step; the reference path)."""
+    """Numpy twin of `_steps_full_py` / `_steps_region_py` (vectorised; the reference)."""
     free = hg != 0.0
     b = np.zeros_like(theta)
     b[c] = Qc

@@ -58,14 +58,16 @@ def _errors(mesh, tol, halo=6, closure="A", heat="relaxation", **ho):
 @pytest.mark.parametrize("closure", ["A", "L"])
 def test_active_region_matches_full_model(mesh, closure):
     e_F, e_P, ar = _errors(mesh, tol=TOL, closure=closure)
-    assert e_F < ERR and e_P < ERR
+    assert e_F < ERR
+    assert e_P < ERR
     assert 0 < ar.n_active < mesh.n_nodes  # it stayed local
     assert ar.stats["growths"] >= 1
 
 
 def test_active_region_explicit_heat(mesh):
     e_F, e_P, ar = _errors(mesh, tol=TOL, heat="explicit")
-    assert e_F < ERR and e_P < ERR
+    assert e_F < ERR
+    assert e_P < ERR
     assert ar.n_active < mesh.n_nodes
 
 

@@ -12,7 +12,6 @@ from heatsim.model import HeatAnalogyModel
 from heatsim.parameters import ModelOptions, ModelParameters
 from heatsim.shapes import superquadric_trimesh, support_bottom, top_node
 
-
 pytestmark = pytest.mark.filterwarnings("ignore::heatsim.errors.MeshQualityWarning")
 
 
@@ -37,7 +36,8 @@ def test_fused_session_equals_model_step_session(heat):
     """Same forces through the fused kernel and through model.step(probe=...)."""
     a = HapticSession(_model(heat), fused=True)
     b = HapticSession(_model(heat), fused=False)
-    assert a.stepper is not None and b.stepper is None
+    assert a.stepper is not None
+    assert b.stepper is None
     assert a.dt == b.dt
     fa = np.array([a.update(p) for p in _path(a)])
     fb = np.array([b.update(p) for p in _path(b)])
