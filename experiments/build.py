@@ -127,7 +127,7 @@ def build_parameters(scene: Scene, mesh):
     from heatsim.parameters import ModelParameters
 
     lumped = scene["model.mass"] == "lumped"
-    return ModelParameters(
+    params = ModelParameters(
         mass=1.0 if lumped else scene["model.mass"],
         areal_density=scene["material.density"] * scene["model.thickness"] if lumped else None,
         damping=scene["model.damping"],
@@ -143,6 +143,17 @@ def build_parameters(scene: Scene, mesh):
         T_sat=_auto(scene["model.saturation_T"]),
         f_max=_auto(scene["model.saturation_f"]),
     )
+    name = scene["model.calibration"]
+    if name:
+        from experiments.calibration import calibrated_parameters, load_calibration
+
+        record = load_calibration(name)
+        if record["closure"] != scene["model.closure"]:
+            raise SceneError(f"model.calibration = {name!r} was fitted for closure "
+                             f"{record['closure']!r}; model.closure is "
+                             f"{scene['model.closure']!r}")
+        params = calibrated_parameters(params, record)
+    return params
 
 
 def build_options(scene: Scene):

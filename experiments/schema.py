@@ -80,7 +80,7 @@ def _f(key, kind, default, doc, **kw) -> Field:
     return Field(key, kind, default, doc, **kw)
 
 
-_CLOSURES = ("L", "A", "T", "E", "W")
+_CLOSURES = ("L", "A", "T", "E", "W", "M")
 _FIELDS = [
     # -- identity -------------------------------------------------------------------------
     _f("name", "str", "", "Scene name; default: the file stem. Names the output directory."),
@@ -181,6 +181,9 @@ _FIELDS = [
     _f("model.target_direction", "choice", "force", "Closure T: target direction F or -n.",
        choices=("force", "normal"), spec="§4 T"),
     _f("model.energy_map", "bool", False, "Closure T: energy map theta**0.5.", spec="§4 T"),
+    _f("model.calibration", "str", "", "Name of a calibrated parameter set in "
+       "results/calibration (`heatsim calibrate`), or a .json path; its fitted parameters "
+       "override the scene's ('' = none). Its closure must be model.closure.", spec="§9"),
     _f("model.mass", "float", 0.01, "Mass per node, or 'lumped' (density * thickness * A_i).",
        dim="mass", lo=0.0, open_lo=True, spec="§8.2"),
     _f("model.damping", "float", 5.0, "Damping gamma per node (absolute).", dim="damping",

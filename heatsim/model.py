@@ -14,6 +14,7 @@ import warnings
 
 import numpy as np
 
+import heatsim.mass_spring  # noqa: F401  (registers closure "M", the mass-spring baseline)
 from heatsim.closures import CLOSURES, make_closure
 from heatsim.errors import DriftWarning, ParameterError, StabilityError
 from heatsim.forces import ThermalForceKernel
@@ -153,6 +154,9 @@ class HeatAnalogyModel:
 
         # heat solve
         self.heat_kind = o.heat_kind
+        if heat_solve is None and not getattr(closure_cls, "uses_heat", True):
+            from heatsim.mass_spring import NullHeatSolve  # closure without heat (e.g. "M")
+            heat_solve = NullHeatSolve(n, p.T0)
         self.heat = heat_solve if heat_solve is not None else self._make_heat(self.heat_kind)
         self._probe_heat = None
         self._theta_unit = None
