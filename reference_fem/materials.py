@@ -65,9 +65,22 @@ class Material:
         return lam + 2.0 * mu / 3.0
 
 
+def _mm33(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Batched 3x3 product A B over leading axes (faster than matmul for many 3x3 blocks)."""
+    return (A[..., :, 0, None] * B[..., None, 0, :] + A[..., :, 1, None] * B[..., None, 1, :]
+            + A[..., :, 2, None] * B[..., None, 2, :])
+
+
+def det3(F: np.ndarray) -> np.ndarray:
+    """Batched 3x3 determinant by the explicit formula, shape ``F.shape[:-2]``."""
+    return (F[..., 0, 0] * (F[..., 1, 1] * F[..., 2, 2] - F[..., 1, 2] * F[..., 2, 1])
+            - F[..., 0, 1] * (F[..., 1, 0] * F[..., 2, 2] - F[..., 1, 2] * F[..., 2, 0])
+            + F[..., 0, 2] * (F[..., 1, 0] * F[..., 2, 1] - F[..., 1, 1] * F[..., 2, 0]))
+
+
 def green_lagrange(F: np.ndarray) -> np.ndarray:
     """E = (F^T F - I) / 2 for ``F`` of shape ``(..., 3, 3)``."""
-    return 0.5 * (np.matmul(np.swapaxes(F, -1, -2), F) - np.eye(3))
+    return 0.5 * (_mm33(np.swapaxes(F, -1, -2), F) - np.eye(3))
 
 
 def svk_second_pk(F: np.ndarray, material: Material) -> np.ndarray:
@@ -80,7 +93,7 @@ def svk_second_pk(F: np.ndarray, material: Material) -> np.ndarray:
 
 def svk_first_pk(F: np.ndarray, material: Material) -> np.ndarray:
     """First Piola-Kirchhoff stress P = F S (Pa), shape ``(..., 3, 3)``."""
-    return np.matmul(F, svk_second_pk(F, material))
+    return _mm33(F, svk_second_pk(F, material))
 
 
 def svk_energy_density(F: np.ndarray, material: Material) -> np.ndarray:
@@ -188,11 +201,11 @@ class ElasticityAssembler:
         U = u[self.edofs].reshape(len(self.edofs), self.n_local, 3)  # (M, N, 3)
         G = np.matmul(U.transpose(0, 2, 1)[:, None], self.dphi)  # (M, Q, 3, 3)
         F = G + np.eye(3)
-        return Kinematics(F, svk_second_pk(F, self.material), np.linalg.det(F))
+        return Kinematics(F, svk_second_pk(F, self.material), det3(F))
 
     def internal_force(self, kin: Kinematics) -> np.ndarray:
         """Internal force vector R_int(u) = int P : grad v dX (N), ``(n_dofs,)``."""
-        P = np.matmul(kin.F, kin.S) * self.dx[:, :, None, None]
+        P = _mm33(kin.F, kin.S) * self.dx[:, :, None, None]
         Re = np.matmul(self.dphi, P.transpose(0, 1, 3, 2)).sum(axis=1)  # (M, N, 3)
         return np.bincount(self.edofs.ravel(), weights=Re.ravel(), minlength=self.n_dofs)
 
