@@ -143,7 +143,7 @@ def newton_path(assembler, bc, load_factors, basis, options: NewtonOptions = New
             cutbacks += 1
             ds *= 0.5
             if cutbacks > options.max_cutbacks:
-                raise SolverError(_failure_message(step, s_new, info, history))
+                raise SolverError(_failure_message(step, s_new, info, history, bc.control))
         kin = assembler.kinematics(u)
         out["u"].append(u.copy())
         out["f_int"].append(assembler.internal_force(kin))
@@ -175,7 +175,7 @@ def limit_load_factor(history) -> float:
     return s2 + k2**2 * (s2 - s1) / (k1**2 - k2**2)
 
 
-def _failure_message(step, s, info, history):
+def _failure_message(step, s, info, history, control="force"):
     rel = info.get("residual", float("nan"))
     msg = (
         f"SVK Newton cannot go on at load step {step} (load factor {s:.6g}): relative residual "
@@ -187,7 +187,9 @@ def _failure_message(step, s, info, history):
         msg += (
             f"; limit point near load factor {s_lim:.4g}: the load-path stiffness fell to "
             f"{ratio:.3g} of its initial value (SVK softens in compression, FEM_NOTES §2; "
-            "use displacement control or a smaller load)"
+            + ("use displacement control or a smaller load)" if control == "force"
+               else "the material under the patch is past its compressive peak: "
+                    "use a smaller displacement)")
         )
     return msg
 

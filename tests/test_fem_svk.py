@@ -144,3 +144,18 @@ def test_limit_load_factor_extrapolation():
     k = np.sqrt(0.8 - s)  # a fold at s = 0.8
     assert_allclose(limit_load_factor(list(zip(s, k, strict=True))), 0.8, rtol=1e-12)
     assert limit_load_factor([(0.1, 1.0), (0.2, 1.1)]) == np.inf
+
+
+def test_svk_plate_clamped_border():
+    from heatsim.shapes import plane_trimesh
+
+    from reference_fem import extruded_plate
+
+    plane = plane_trimesh(8, 8, size=(0.1, 0.1))
+    solid = extruded_plate(plane, thickness=0.01, n_layers=2)
+    centre = int(np.argmin(np.linalg.norm(plane.points, axis=1)))
+    load = ForceLoad((0.0, 0.0, -1e-3))
+    lin = solve_linear(solid, MAT, plane.boundary_nodes, centre, load)
+    svk = solve_svk(solid, MAT, plane.boundary_nodes, centre, load, n_steps=2)
+    assert_allclose(svk.displacement[-1], lin.displacement[-1], rtol=0.02)
+    assert_allclose(svk.surface_displacement[-1, plane.boundary_nodes], 0.0, atol=0)
