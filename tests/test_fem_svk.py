@@ -148,7 +148,6 @@ def test_limit_load_factor_extrapolation():
 
 def test_svk_plate_clamped_border():
     from heatsim.shapes import plane_trimesh
-
     from reference_fem import extruded_plate
 
     plane = plane_trimesh(8, 8, size=(0.1, 0.1))
