@@ -290,14 +290,21 @@ def synthetic_probe_path(session: HapticSession, n_frames: int, depth_frac: floa
 def run_haptic_bench(quick: bool = False, out_dir: Path | None = None) -> pd.DataFrame:
     """The haptic loop on a 40,000-node superquadric (quick: 10,000): probe path at 1 kHz,
     achieved rate and worst update. Heat on the rest geometry (no O(N) re-assembly inside an
-    update) and on the current geometry (refresh_tol 0.05). Writes results/bench/haptic.csv."""
+    update) and on the current geometry (refresh_tol 0.05); relaxation with clamped weights
+    plus one row with the signed ones. Writes results/bench/haptic.csv."""
     N = 10_000 if quick else 40_000
     n_frames = 300 if quick else 2000
     rows = []
     mach = machine_info()
-    for closure, heat, geom in (("A", "relaxation", "rest"), ("L", "relaxation", "rest"),
-                                ("A", "relaxation", "current"), ("A", "steady", "rest")):
-        model = bench_scene(N, closure, heat, heat_geometry=geom)
+    # relaxation with clamped weights: with the signed cotangent weights of this net (about
+    # 20,000 negative at 40k nodes) Jacobi is not guaranteed to converge and diverges slowly
+    # at a node far from the contact (the last row shows it; docs/PERFORMANCE.md)
+    for closure, heat, geom, weights in (("A", "relaxation", "rest", "clamped"),
+                                         ("L", "relaxation", "rest", "clamped"),
+                                         ("A", "relaxation", "current", "clamped"),
+                                         ("A", "steady", "rest", "cotan"),
+                                         ("A", "relaxation", "rest", "cotan")):
+        model = bench_scene(N, closure, heat, heat_geometry=geom, weights=weights)
         s = HapticSession(model, max_depth=model.L_min)
         path = synthetic_probe_path(s, n_frames)
         for p in path[:20]:  # warm (compile, caches), then start again from rest
@@ -319,7 +326,7 @@ def run_haptic_bench(quick: bool = False, out_dir: Path | None = None) -> pd.Dat
         cpu = time.thread_time() - c0
         summ = s.summary(skip=0)
         rows.append(dict(bench="haptic", n_nodes=model.n, closure=closure, heat=heat,
-                         heat_geometry=geom, frames=len(F), dt_substep_s=s.dt,
+                         heat_geometry=geom, weights=weights, frames=len(F), dt_substep_s=s.dt,
                          substeps_mean=summ["substeps_mean"], median_update_s=summ["median_s"],
                          p99_update_s=summ["p99_s"], worst_update_s=summ["worst_s"],
                          rate_hz_wall=summ["rate_hz"], deadline_misses=summ["deadline_misses"],
