@@ -15,12 +15,12 @@ from heatsim.shapes import superquadric_trimesh, support_bottom, top_node
 pytestmark = pytest.mark.filterwarnings("ignore::heatsim.errors.MeshQualityWarning")
 
 
-def _model(heat="relaxation", closure="A"):
+def _model(heat="relaxation", closure="A", backend="numba"):
     mesh = superquadric_trimesh(n_u=16, n_v=12)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MeshQualityWarning)
         return HeatAnalogyModel(mesh, support_bottom(mesh), top_node(mesh), ModelParameters(),
-                                ModelOptions(closure=closure, heat=heat,
+                                ModelOptions(closure=closure, heat=heat, backend=backend,
                                              heat_options=dict(refresh_tol=0.01)))
 
 
@@ -35,7 +35,7 @@ def _path(session, n=120, depth_frac=0.3):
 def test_fused_session_equals_model_step_session(heat):
     """Same forces through the fused kernel and through model.step(probe=...)."""
     a = HapticSession(_model(heat), fused=True)
-    b = HapticSession(_model(heat), fused=False)
+    b = HapticSession(_model(heat, backend="numpy"), fused=False)  # model.step, numpy path
     assert a.stepper is not None
     assert b.stepper is None
     assert a.dt == b.dt

@@ -35,7 +35,9 @@ def _pair(mesh, sup, c, params=None, **opts):
     params = params or ModelParameters()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MeshQualityWarning)
-        ref = HeatAnalogyModel(mesh, sup, c, params, ModelOptions(**opts))
+        # the reference steps with the model's numpy backend: model.step stays independent of
+        # heatsim.kernels even if the model dispatches its numba backend to FusedStepper
+        ref = HeatAnalogyModel(mesh, sup, c, params, ModelOptions(backend="numpy", **opts))
         new = HeatAnalogyModel(mesh, sup, c, params, ModelOptions(**opts))
     return ref, new
 
