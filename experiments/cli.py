@@ -54,6 +54,8 @@ def _add_common(p: argparse.ArgumentParser, quick=True, workers=False, out=True)
         p.add_argument("--retry-failed", action="store_true",
                        help="rerun runs stored as failed")
         p.add_argument("--no-progress", action="store_true", help="no progress bar")
+        p.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
+                       help="per-run time limit; a run still going is stored as failed")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -144,10 +146,20 @@ def _cmd_sweep(args) -> int:
     sweep = load_sweep(args.sweep, quick=args.quick)
     _preflight(sweep.scenes)
     out = _out_dir(args, sweep.name)
+    if args.time_limit is not None and not args.time_limit > 0:
+        raise _BadInput(f"--time-limit must be > 0, got {args.time_limit}")
     runs = run_sweep(sweep, out, workers=args.workers, dask=args.dask,
-                     progress=not args.no_progress, retry_failed=args.retry_failed)
+                     progress=not args.no_progress, retry_failed=args.retry_failed,
+                     time_limit=args.time_limit)
     print(summary_table(runs, sweep.axes))
     print(f"results in {out}")
+    n_failed = int((runs["status"] == "failed").sum()) if len(runs) else 0
+    n_missing = len(sweep.scenes) - len(runs)
+    if n_failed or n_missing:
+        print(f"heatsim: {n_failed} run(s) failed, {n_missing} not finished, of "
+              f"{len(sweep.scenes)} (see the message column of {out / 'runs.csv'}; rerun to "
+              f"resume, --retry-failed to rerun failed ones)", file=sys.stderr)
+        return 1
     return 0
 
 

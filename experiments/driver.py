@@ -72,7 +72,8 @@ def collect_metadata(sweep: Sweep | None = None, command: list[str] | None = Non
 
 def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
               run_fn=None, progress: bool = True, retry_failed: bool = False,
-              command: list[str] | None = None) -> pd.DataFrame:
+              command: list[str] | None = None,
+              time_limit: float | None = None) -> pd.DataFrame:
     """Run every scene of ``sweep`` not yet stored under ``out``; return runs.csv as a frame.
 
     Parameters
@@ -90,13 +91,20 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
         picklable for the pool and Dask.
     retry_failed : bool
         Rerun runs stored with status ``failed``.
+    time_limit : float, optional
+        Seconds per run; a run still going is stored as failed with its message (serial and
+        pool executors; see :func:`experiments.runner.execute_run`).
     """
+    if time_limit is not None and not (float(time_limit) > 0):
+        from heatsim.errors import ParameterError
+
+        raise ParameterError(f"time_limit: allowed range (0, inf) or None; got {time_limit!r}")
     run_fn = run_fn or run_scene
     store = ResultStore(out)
     store.create()
     meta = collect_metadata(sweep, command, {"executor": "dask" if dask else
                                              ("pool" if workers > 1 else "serial"),
-                            "workers": workers})
+                            "workers": workers, "time_limit": time_limit})
     store.write_metadata(meta)
     stored = store.stored_ids()
     if retry_failed:
@@ -117,7 +125,7 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
     ex = make_executor(min(workers, max(len(todo), 1)), dask)
     t0 = time.perf_counter()
     try:
-        tasks = [(s.run_id, (run_fn, s.to_dict())) for s in todo]
+        tasks = [(s.run_id, (run_fn, s.to_dict(), time_limit)) for s in todo]
         for rid, res in ex.map_unordered(execute_run, tasks):
             if isinstance(res, WorkerLost):
                 counts["lost"] += 1

@@ -8,6 +8,8 @@ sweep goes on when one run fails.
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -41,6 +43,19 @@ class RunResult:
     fields: dict = field(default_factory=dict)
 
 
+#: one run at a time per process: simulate_scene captures warnings with the process-global
+#: warnings.catch_warnings, so concurrent runs in threads (a Dask worker) would mix messages
+_RUN_LOCK = threading.Lock()
+
+
+class RunTimeout(BaseException):
+    """Raised in a run that exceeds its time limit (BaseException: run code cannot swallow it)."""
+
+
+def _on_alarm(signum, frame):
+    raise RunTimeout
+
+
 def scene_columns(scene: Scene) -> dict:
     """The scene's parameters as dotted columns (SI), plus run_id and name."""
     cols = {"run_id": scene.run_id, "name": scene.name}
@@ -58,22 +73,41 @@ def run_scene(scene: Scene) -> RunResult:
 
 
 def execute_run(task) -> dict:
-    """Worker entry point: ``task = (run_fn, scene_dict)`` -> plain-data result; never raises.
+    """Worker entry point: ``task = (run_fn, scene_dict[, time_limit])`` -> plain-data result;
+    never raises. ``time_limit`` (s): a run still going after it is recorded as failed (SIGALRM,
+    so only in a process's main thread: serial and pool; not enforced in Dask worker threads).
 
     The returned dict has ``row`` (scene columns + status, message, metrics, timings),
     ``curves`` (dict of lists, with run_id) and ``fields`` (dict of arrays).
     """
-    run_fn, scene_dict = task
+    run_fn, scene_dict, *rest = task
+    time_limit = rest[0] if rest else None
     scene = Scene.from_dict(scene_dict)
     row = scene_columns(scene)
+    alarm = (time_limit is not None and hasattr(signal, "setitimer")
+             and threading.current_thread() is threading.main_thread())
     t0 = time.perf_counter()
     try:
-        res = run_fn(scene)
+        with _RUN_LOCK:
+            if alarm:
+                old = signal.signal(signal.SIGALRM, _on_alarm)
+                signal.setitimer(signal.ITIMER_REAL, float(time_limit))
+            try:
+                res = run_fn(scene)
+            finally:
+                if alarm:
+                    signal.setitimer(signal.ITIMER_REAL, 0.0)
+                    signal.signal(signal.SIGALRM, old)
         out_row = dict(res.row)
         out_row.setdefault("status", "ok")
         out_row.setdefault("message", "")
         curves = res.curves
         fields = dict(res.fields or {})
+    except RunTimeout:
+        out_row = {"status": "failed",
+                   "message": f"RunTimeout: exceeded the per-run time limit of {time_limit:g} s"}
+        curves = pd.DataFrame(columns=CURVE_COLUMNS[1:])
+        fields = {}
     except Exception as exc:  # a failed run is data, not a crash of the sweep
         tb = traceback.extract_tb(exc.__traceback__)
         where = f" [{tb[-1].filename.rsplit('/', 1)[-1]}:{tb[-1].lineno}]" if tb else ""

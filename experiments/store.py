@@ -114,8 +114,13 @@ class ResultStore:
         self.fields_dir = self.root / "fields"
 
     def create(self) -> None:
+        """Make the directories and remove partial files of a killed write (one sweep owns a
+        results directory at a time)."""
         self.runs_dir.mkdir(parents=True, exist_ok=True)
         self.fields_dir.mkdir(parents=True, exist_ok=True)
+        for d in (self.root, self.runs_dir, self.fields_dir):
+            for tmp in d.glob(".*.tmp"):
+                tmp.unlink(missing_ok=True)
 
     def stored_ids(self) -> set[str]:
         if not self.runs_dir.exists():

@@ -18,6 +18,7 @@ __all__ = [
     "MeshQualityWarning",
     "DriftWarning",
     "PointLoadWarning",
+    "SnapThroughWarning",
 ]
 
 
@@ -71,6 +72,10 @@ class MeshQualityWarning(UserWarning):
 
 class DriftWarning(UserWarning):
     """The literal closure drifts: the mean speed does not decay (MODEL_SPEC §3 F3, §4 L)."""
+
+
+class SnapThroughWarning(UserWarning):
+    """The thermal negative stiffness at the contact exceeds half the tether (MODEL_SPEC §4 A, §6)."""
 
 
 class PointLoadWarning(UserWarning):

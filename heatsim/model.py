@@ -16,7 +16,7 @@ import numpy as np
 
 import heatsim.mass_spring  # noqa: F401  (registers closure "M", the mass-spring baseline)
 from heatsim.closures import CLOSURES, make_closure
-from heatsim.errors import DriftWarning, ParameterError, StabilityError
+from heatsim.errors import DriftWarning, ParameterError, SnapThroughWarning, StabilityError
 from heatsim.forces import ThermalForceKernel
 from heatsim.integrate import (
     DriftDetector,
@@ -407,9 +407,12 @@ class HeatAnalogyModel:
         peak = protocol.max_magnitude
         F_peak = self.K_H * peak if disp else peak
         K_peak = self.stiffness_bound(F_peak, d_hat)
+        self._warn_snap_through(F_peak, d_hat)
         dt0, node0, _ = stable_time_step(self.masses, self.damping, K_peak, self.mech_free,
                                          o.integrator, o.safety)
-        if F_peak > 0:  # |V| dt <= 0.1 L_min with the terminal speed |F|/gamma_c (§5)
+        if F_peak > 0 and self.damping[self.contact] > 0:
+            # |V| dt <= 0.1 L_min with the terminal speed |F|/gamma_c (§5); without damping
+            # there is no terminal speed and the in-loop speed recheck applies
             dt0 = min(dt0, o.speed_fraction * self.L_min * self.damping[self.contact] / F_peak)
         if o.dt is not None:
             if o.enforce_dt:
@@ -417,6 +420,9 @@ class HeatAnalogyModel:
                                 o.integrator, o.safety)
             dt0 = o.dt
         auto = o.dt is None
+        if not dt0 > 0:
+            raise ParameterError(f"dt: the automatic step is {dt0!r} (node {node0}); allowed "
+                                 f"range (0, inf) (MODEL_SPEC §5)")
         dt = dt0
         outs = np.sort(np.asarray([] if output_times is None else output_times, float))
         k_out = 0
@@ -494,8 +500,9 @@ class HeatAnalogyModel:
                 if hold:
                     # at rest: below the equilibrium motion tolerance or 1e-8 of the
                     # terminal speed |F|/gamma (round-off floor)
+                    g_min = float(self.damping.min())
                     rest_speed = max(o.equilibrium_motion_tol * self.L_bar / dt,
-                                     1e-8 * F_peak / float(self.damping.min()))
+                                     1e-8 * F_peak / g_min if g_min > 0 else 0.0)
                     drift.rest_speed = rest_speed
                     drifting = (not equilibrium) and drift.drifting
                     if drifting and self.closure.restoring:
@@ -537,6 +544,21 @@ class HeatAnalogyModel:
             contact=c, supports=self.supports.copy(), bookkeeping=self.bookkeeping(),
             heat_stats=dict(getattr(self.heat, "stats", {}) or {}),
         )
+
+    def _warn_snap_through(self, F_mag: float, d_hat) -> None:
+        """MODEL_SPEC §6: warn when the contact's negative stiffness 1.73 Q / Lbar^2 (F4,
+        Q = q_c A_c) exceeds 0.5 kappa_c (closure A snaps through near 1.73 Q / L^2 = kappa_c)."""
+        if self.options.closure != "A" or F_mag <= 0:
+            return
+        Q = abs(self._q_estimate(F_mag * np.asarray(d_hat, float), F_mag)) * self.A_c
+        neg = 1.73 * Q / self.L_bar**2
+        kc = float(self.kappa[self.contact])
+        if neg > 0.5 * kc:
+            warnings.warn(
+                f"load |F| = {F_mag:.4g} N: the contact's thermal negative stiffness "
+                f"1.73 Q/L^2 = {neg:.4g} N/m exceeds 0.5 kappa_c = {0.5 * kc:.4g} N/m; closure "
+                f"A may snap through near |F| = {F_mag * np.sqrt(kc / neg):.4g} N "
+                f"(MODEL_SPEC §4 A, §6)", SnapThroughWarning, stacklevel=3)
 
     def bookkeeping(self) -> dict:
         """Force bookkeeping of §9 on the current state: applied F (contact force vector), the

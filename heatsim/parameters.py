@@ -39,7 +39,7 @@ def _check_positive(key: str, value, *, allow_zero: bool = False, allow_none: bo
         raise ParameterError(f"{key}{where}: allowed range {rng}; got {v!r}")
     if arr.ndim == 0:
         return float(arr)
-    out = np.ascontiguousarray(arr)
+    out = np.array(arr, dtype=np.float64, order="C", copy=True)  # own the data: frozen below
     out.setflags(write=False)
     return out
 

@@ -3,9 +3,13 @@
 Build a solid whose boundary nodes are a heatsim SurfaceMesh's nodes (``radial_solid``,
 ``extruded_plate``, ``solid_from_file``), choose supports and a contact patch by surface node
 ids, and solve with ``solve_linear`` or ``solve_svk``; both return a ``FEMResult`` whose
-surface displacements are in the SurfaceMesh's node order.
+surface displacements are in the SurfaceMesh's node order. ``reference_solid`` and
+``REFERENCE`` give the discretisation chosen by the convergence study (docs/FEM_REFERENCE.md);
+``reference_fem.bench.run_fem_bench`` and ``reference_fem.convergence`` hold the benchmark
+and the studies.
 """
 
+from reference_fem.convergence import REFERENCE, reference_solid
 from reference_fem.linear import linear_stiffness, rigid_body_modes, solve_constrained, solve_linear
 from reference_fem.loads import (
     BoundaryConditions,
@@ -64,4 +68,6 @@ __all__ = [
     "limit_load_factor",
     "solve_svk",
     "FEMResult",
+    "REFERENCE",
+    "reference_solid",
 ]

@@ -131,8 +131,6 @@ def test_sweep_killed_at_random_moments_completes_on_rerun(tmp_path):
                                   b.drop(columns=["time.total"]), check_exact=True)
 
 
-@pytest.mark.xfail(strict=True, reason="stale temporary files of a killed write are never "
-                   "removed: experiments/store.py:ResultStore.create (and atomic_write_bytes)")
 def test_rerun_removes_temporary_files_left_by_a_killed_write(tmp_path):
     """A SIGKILL between mkstemp and os.replace leaves '.<name>.*.tmp'; the rerun must clean it."""
     p = _sweep_file(tmp_path, '"model.damping" = [1.0, 2.0]')
@@ -146,8 +144,6 @@ def test_rerun_removes_temporary_files_left_by_a_killed_write(tmp_path):
     assert left == [], f"partial files left behind: {left}"
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError, reason="no per-run time limit: "
-                   "experiments/driver.py:run_sweep, experiments/runner.py:execute_run")
 def test_run_over_the_time_limit_is_recorded_as_failed(tmp_path):
     p = _sweep_file(tmp_path, '"model.damping" = [1.0, 99.0, 2.0]')
     t0 = time.perf_counter()
@@ -170,8 +166,6 @@ def _failing_sweep(tmp_path: Path) -> Path:
     return p
 
 
-@pytest.mark.xfail(strict=True, reason="a sweep with failed runs exits 0: "
-                   "experiments/cli.py:_cmd_sweep ignores the run statuses")
 def test_sweep_with_a_failed_run_exits_one_with_a_summary(tmp_path, capsys):
     out = tmp_path / "out"
     code = main(["sweep", str(_failing_sweep(tmp_path)), "--out", str(out), "--no-progress"])
@@ -217,9 +211,6 @@ def test_real_runs_are_bit_identical_with_one_two_workers_and_dask(tmp_path):
         assert curves == ref_curves, f"{name}: curves.csv differs from the serial run"
 
 
-@pytest.mark.xfail(strict=True, reason="warnings are captured with the process-global "
-                   "warnings.catch_warnings, so two runs in threads of one Dask worker record "
-                   "each other's warnings in 'message': experiments/simulate.py:simulate_scene")
 def test_concurrent_runs_do_not_share_warnings(tmp_path, monkeypatch):
     """Two real runs in two threads (as in a Dask worker with threads_per_worker=2), sequenced
     with events so that the drifting run A warns while the quiet run B is inside its capture."""

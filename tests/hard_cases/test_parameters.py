@@ -61,10 +61,6 @@ def test_zero_damping_with_forward_euler_is_refused_naming_the_node(plate):
         mdl.simulate(StepHold(0.02, 0.05))
 
 
-@pytest.mark.xfail(strict=True, reason="gamma = 0 with symplectic Euler (allowed, §5) gives "
-                   "dt = 0: the speed limit 0.1 L_min gamma_c / |F| is 0, the loop takes "
-                   "zero-length steps until max_steps (a hang with the default 5e6): "
-                   "heatsim/model.py:HeatAnalogyModel.simulate")
 def test_zero_damping_with_symplectic_euler_finishes(plate):
     mdl = _model(plate, PARAMS.with_values(damping=0.0), integrator="symplectic_euler",
                  max_steps=20_000)
@@ -109,9 +105,6 @@ def test_huge_mass_ratio_picks_the_light_node_and_stays_finite(plate):
     assert tr.displacement[-1] > 0
 
 
-@pytest.mark.xfail(strict=True, reason="ModelParameters makes the caller's array read-only "
-                   "(np.ascontiguousarray returns the same array, then setflags(write=False)): "
-                   "heatsim/parameters.py:_check_positive")
 def test_parameters_do_not_freeze_the_callers_arrays():
     k = np.full(49, 0.4)
     p = PARAMS.with_values(conductivity=k, mass=np.full(49, 1e-3))
@@ -139,8 +132,6 @@ def test_force_beyond_snap_through_is_a_named_stability_error(plate):
     assert tr.status == "ok"
 
 
-@pytest.mark.xfail(strict=True, reason="no warning before snap-through (MODEL_SPEC §6: warn "
-                   "when 1.73 Q / L^2 > 0.5 kappa_c): heatsim/model.py:HeatAnalogyModel.simulate")
 def test_force_near_snap_through_warns_first(plate):
     mdl = _model(plate)
     with pytest.warns(UserWarning, match="snap"):
