@@ -59,15 +59,37 @@ class SteadyHeatSolve(HeatSolve):
         super().__init__(*args, **kw)
         self._lu = None
         self._lu_version = -1
+        self._unit = (None, -1, None)  # (node, version, K_II^-1 A_node e_node)
+        self.stats["unit_solves"] = 0
 
     def advance(self, P, q, dt=None):
-        """Solve for the steady field on P with source q (per area); returns T ``(n,)``."""
+        """Solve for the steady field on P with source q (per area); returns T ``(n,)``.
+
+        A point source (one non-zero q_c, the model's case, Eq. 4) costs one scaling:
+        theta = q_c u with the unit response u = K_II^{-1} A_c e_c solved once per geometry
+        version (``stats["unit_solves"]``).
+        """
         self._update_geometry(P)
         if self._lu_version != self._version:
             self._lu = self._factor()
             self._lu_version = self._version
         else:
             self.stats["reuses"] += 1
+        q = np.asarray(q, dtype=np.float64)
+        nz = np.flatnonzero(q) if q.ndim else None
+        if nz is not None and nz.size == 1:
+            c = int(nz[0])
+            node, version, u = self._unit
+            if node != c or version != self._version:
+                e = np.zeros(self.n)
+                e[c] = 1.0
+                u = np.zeros(self.n)
+                u[self._free] = self._lu.solve(self._source(e)[self._free])
+                self._unit = (c, self._version, u)
+                self.stats["unit_solves"] += 1
+            self._theta = q[c] * u
+            self.stats["steps"] += 1
+            return self.T
         Q = self._source(q)
         theta = np.zeros(self.n)
         theta[self._free] = self._lu.solve(Q[self._free])
@@ -120,11 +142,11 @@ class ExplicitHeatSolve(HeatSolve):
     (``"raise"``), or the step is taken as is (``"allow"``, may blow up; for checking the bound).
 
     Options: ``safety`` (theta, default 0.9), ``on_large_dt``. The operator is re-assembled
-    whenever P changes (``refresh_tol`` default 0).
+    once a node moved more than ``refresh_tol * Lbar`` (default 0.05, MODEL_SPEC §5).
     """
 
     kind = "explicit"
-    default_refresh_tol = 0.0
+    default_refresh_tol = DEFAULT_REFRESH_TOL
 
     def __init__(self, *args, safety=DEFAULT_SAFETY, on_large_dt="substep", **kw):
         safety = float(safety)
@@ -192,11 +214,12 @@ class RelaxationHeatSolve(HeatSolve):
     "gauss_seidel" (SOR with ``omega``; numba kernel or numpy triangular solves,
     ``backend="numba"|"numpy"``), ``omega`` (default 1: plain Jacobi / Gauss-Seidel).
     Warm-started from the last field; dt is ignored (a step is a pseudo-time unit). The
-    operator is re-assembled whenever P changes (``refresh_tol`` default 0).
+    operator is re-assembled once a node moved more than ``refresh_tol * Lbar`` (default
+    0.05, MODEL_SPEC §5).
     """
 
     kind = "relaxation"
-    default_refresh_tol = 0.0
+    default_refresh_tol = DEFAULT_REFRESH_TOL
 
     def __init__(self, *args, sweeps=1, method="jacobi", omega=1.0, **kw):
         if method not in RELAXATION_METHODS:

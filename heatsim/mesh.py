@@ -367,6 +367,24 @@ class SurfaceMesh(_EdgeNet):
         """The same connectivity on new positions (validated again)."""
         return SurfaceMesh(np.asarray(P, dtype=np.float64), self.faces)
 
+    def reordered(self, keep_last: int = 0) -> tuple[SurfaceMesh, np.ndarray]:
+        """The same surface with the nodes in reverse Cuthill-McKee order (a locality order:
+        neighbours get nearby indices, so the per-step kernels stay in cache); the last
+        `keep_last` nodes (e.g. the two superquadric poles) keep their place at the end.
+        Returns (mesh, perm) with ``new.points = old.points[perm]``."""
+        from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+        n = self.n_nodes
+        head = n - int(keep_last)
+        e = self.edges
+        A = sp.csr_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
+        A = (A + A.T).tocsr()[:head, :head]
+        perm = np.r_[np.asarray(reverse_cuthill_mckee(A, symmetric_mode=True)),
+                     np.arange(head, n)].astype(np.int64)
+        inv = np.empty(n, dtype=np.int64)
+        inv[perm] = np.arange(n)
+        return SurfaceMesh(self.points[perm], inv[self.faces]), perm
+
     def translated(self, v) -> SurfaceMesh:
         return self.with_points(self.points + np.asarray(v, dtype=np.float64).reshape(1, 3))
 

@@ -172,6 +172,10 @@ class HeatAnalogyModel:
         self._q_key, self._q_val = None, 0.0
         self._q = np.zeros(n)
         self._acc = np.empty((n, 3))
+        # fused whole-step kernel (heatsim.kernels) for the configurations it covers
+        from heatsim.kernels import FusedStepper
+        self._fused = (FusedStepper(self) if o.backend == "numba"
+                       and not FusedStepper.unsupported(self) else None)
         self.reset()
 
     # ----------------------------------------------------------------- construction helpers
@@ -316,6 +320,9 @@ class HeatAnalogyModel:
         if F_mag is None:
             F_mag = math.sqrt(float(F_vec @ F_vec))
         closure = self.closure
+        if self._fused is not None:  # same state within 1e-12 (tests/test_kernels.py)
+            self._fused.advance(F_vec, dt, 1, target=target, target_velocity=target_velocity)
+            return
         if closure.kinematic_contact:
             new = closure.contact_target(F_vec, F_mag)  # also sets the closure's S_H, F_hat
             if target is None:
@@ -366,10 +373,12 @@ class HeatAnalogyModel:
             F_vec = np.asarray(force, dtype=float).reshape(3)
         F_mag = math.sqrt(float(F_vec @ F_vec))
         if dt is None:
-            key = (F_mag,)
-            if self._dt_cache is None or self._dt_cache[0] != key:
+            # the bound only falls as |F| grows (K_th ~ F^2, §5): recompute it (one steady
+            # solve) only when |F| exceeds the load it was computed for, with 25% headroom
+            if self._dt_cache is None or F_mag > self._dt_cache[0]:
+                F_b = 1.25 * F_mag
                 d = F_vec / F_mag if F_mag > 0 else np.array([0.0, 0.0, -1.0])
-                self._dt_cache = (key, self.time_step_bound(F_mag, d)[0])
+                self._dt_cache = (F_b, self.time_step_bound(F_b, d)[0])
             dt = self.options.dt or self._dt_cache[1]
         if probe is not None:
             vel = (probe - self.P[c]) / dt
