@@ -216,7 +216,10 @@ def boundary_conditions(solid, basis, supports, contact, load) -> BoundaryCondit
     ``contact`` is a ContactPatch, a surface node id (default patch) or an array of surface
     node ids (the patch; the contact node is the one nearest the patch centroid).
     """
+    supports = _check_supports(supports, len(solid.surface_to_fem))
     patch = _as_patch(solid.surface, contact)
+    if np.isin(patch.node, supports):
+        raise ParameterError(f"contact: node {patch.node} is a support (u = 0 there)")
     sup = node_set_dofs(basis, solid.support_fem_nodes(supports)).ravel()
     cnode = int(solid.surface_to_fem[patch.node])
     cdofs = node_set_dofs(basis, solid.surface_to_fem[patch.nodes])  # (3, k)
@@ -272,6 +275,18 @@ def boundary_conditions(solid, basis, supports, contact, load) -> BoundaryCondit
         direction=vec / np.linalg.norm(vec),
         control=control,
     )
+
+
+def _check_supports(supports, n_surface: int) -> np.ndarray:
+    """Support surface node ids as a sorted unique int64 array; ParameterError if empty or
+    out of range (a solid without supports is singular under a force load)."""
+    ids = np.unique(np.asarray(supports, dtype=np.int64).ravel())
+    if ids.size == 0:
+        raise ParameterError("supports: empty (the solid needs fixed surface nodes)")
+    bad = ids[(ids < 0) | (ids >= n_surface)]
+    if bad.size:
+        raise ParameterError(f"supports: node {int(bad[0])} out of range [0, {n_surface})")
+    return ids
 
 
 def _as_patch(surface, contact) -> ContactPatch:

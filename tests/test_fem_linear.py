@@ -136,3 +136,14 @@ def test_plate_clamped_border():
     assert_allclose(r1.support_reaction[-1], [0, 0, 1e-3], atol=1e-12)
     # P1 locks in bending: stiffer than P2 on the same mesh
     assert 0 < r1.displacement[-1] < r2.displacement[-1]
+
+
+def test_bad_supports_and_contact_are_named_errors(surface, solid):
+    sup, top = support_bottom(surface), top_node(surface)
+    load = ForceLoad((0.0, 0.0, -0.05))
+    with pytest.raises(ParameterError, match="supports: empty"):
+        solve_linear(solid, MAT, [], top, load)
+    with pytest.raises(ParameterError, match=rf"contact: node {int(sup[0])} is a support"):
+        solve_linear(solid, MAT, sup, int(sup[0]), load)
+    with pytest.raises(ParameterError, match=r"supports: node 9999 out of range \[0, 402\)"):
+        solve_linear(solid, MAT, np.r_[sup, 9999], top, load)
