@@ -88,8 +88,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", default=None, help="figure directory "
                    "(default: paper_figures/out)")
     p = sub.add_parser("bench", help="speed benchmarks", description="Time the model's "
-                       "stepping and the FEM solves; writes bench.csv.")
+                       "stepping (heat solves x closures x mesh sizes, the paper's dense "
+                       "Gaussian elimination), the fused kernel's scaling to 1e6 nodes, the "
+                       "haptic loop, the active region and the FEM solves; one CSV per suite "
+                       "under results/bench/.")
     _add_common(p)
+    p.add_argument("--suite", action="append", choices=BENCH_SUITES,
+                   help="run only this suite (repeatable; default: all)")
     p = sub.add_parser("calibrate", help="fit closure parameters to an SVK reference",
                        description="Calibrate the free parameters of each closure against "
                        "the St Venant-Kirchhoff reference of a scene or sweep "
@@ -195,38 +200,37 @@ def _cmd_figures(args) -> int:
     return 0
 
 
+BENCH_SUITES = ("model", "fem", "scaling", "dense_gauss", "haptic", "active_region")
+
+
 def _cmd_bench(args) -> int:
+    """Run the benchmark suites; each writes its own CSV under the output folder."""
     import pandas as pd
 
+    from experiments import bench_realtime
+    from experiments.bench import run_bench
     from experiments.store import atomic_write_csv
+    from reference_fem.bench import run_fem_bench
 
-    frames = []
-    try:
-        from experiments.bench import run_bench
-    except ImportError:
-        run_bench = None
-    try:
-        from reference_fem.bench import run_fem_bench
-    except ImportError:
-        run_fem_bench = None
-    if run_bench is None and run_fem_bench is None:
-        print("heatsim: no benchmarks available (experiments.bench, reference_fem.bench)",
-              file=sys.stderr)
-        return 1
+    suites = args.suite or list(BENCH_SUITES)
     out = _out_dir(args, "bench")
-    if run_bench is not None:  # prints its own table
-        frames.append(run_bench(args.quick, out).assign(suite="model"))
-    if run_fem_bench is not None:
-        fem = run_fem_bench(args.quick)
-        with pd.option_context("display.width", 200, "display.max_columns", 30):
-            print(fem.to_string(index=False))
-        out.mkdir(parents=True, exist_ok=True)
-        atomic_write_csv(out / "fem.csv", fem)
-        frames.append(fem.assign(suite="fem"))
-    df = pd.concat(frames, ignore_index=True)
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_csv(out / "bench.csv", df)
-    print(f"results in {out} (bench.csv: every suite, one row per case)")
+    frames = []
+    for suite in suites:
+        if suite == "model":  # prints its own table, writes heatsim.csv
+            df = run_bench(args.quick, out)
+        elif suite == "fem":
+            df = run_fem_bench(args.quick)
+            atomic_write_csv(out / "fem.csv", df)
+        else:
+            df = getattr(bench_realtime, f"run_{suite}_bench")(args.quick, out)
+        if suite != "model":
+            with pd.option_context("display.width", 200, "display.max_columns", 30):
+                print(f"-- {suite}")
+                print(df.to_string(index=False))
+        frames.append(df.assign(suite=suite))
+    atomic_write_csv(out / "bench.csv", pd.concat(frames, ignore_index=True))
+    print(f"results in {out} (one CSV per suite; bench.csv: every suite, one row per case)")
     return 0
 
 

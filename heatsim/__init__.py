@@ -8,6 +8,8 @@ Public API (see README.md and docs/CONTRACT.md):
   :class:`ModelOptions`, the closure registry :data:`CLOSURES` / :func:`register`
 - load protocols: :class:`ForceRamp`, :class:`StepHold`, :class:`DisplacementControl`
 - results: :class:`Trajectory`
+- real time: :class:`FusedStepper` (whole-step kernel), :class:`HapticSession` (probe in,
+  force out at 1 kHz), :class:`ActiveRegion` (simulate only where the load reaches)
 - errors and warnings: :mod:`heatsim.errors`
 """
 
@@ -32,6 +34,9 @@ from heatsim.parameters import ModelOptions, ModelParameters
 from heatsim.loads import DisplacementControl, ForceRamp, StepHold
 from heatsim.trajectory import Trajectory
 from heatsim.model import HeatAnalogyModel
+from heatsim.kernels import FusedStepper
+from heatsim.haptic import HapticInterface, HapticSession
+from heatsim.active_region import ActiveRegion
 
 __version__ = "0.1.0"
 
@@ -50,6 +55,10 @@ __all__ = [
     "DisplacementControl",
     "Trajectory",
     "HeatAnalogyModel",
+    "FusedStepper",
+    "HapticSession",
+    "HapticInterface",
+    "ActiveRegion",
     "HeatsimError",
     "MeshError",
     "ParameterError",
