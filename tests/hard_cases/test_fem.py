@@ -79,25 +79,18 @@ def test_nearly_incompressible_p1_locks_against_p2(blob):
     assert locking < 0.96  # P1 loses more stiffness-consistency than P2 as nu -> 0.5
 
 
-@pytest.mark.xfail(strict=True, reason="FEM with no supports solves the singular system and "
-                   "returns a huge displacement (-7e9 m) instead of an error: "
-                   "reference_fem/loads.py:boundary_conditions")
 def test_fem_with_empty_supports_is_refused(blob):
     solid, _, top = blob
     with pytest.raises(ParameterError, match="supports: empty"):
         solve_linear(solid, MAT, [], top, ForceLoad((0.0, 0.0, -0.05)))
 
 
-@pytest.mark.xfail(strict=True, reason="a FEM contact on a support node returns displacement 0 "
-                   "silently: reference_fem/loads.py:boundary_conditions")
 def test_fem_contact_on_a_support_is_refused(blob):
     solid, sup, _ = blob
     with pytest.raises(ParameterError, match=rf"contact: node {int(sup[0])} is a support"):
         solve_linear(solid, MAT, sup, int(sup[0]), ForceLoad((0.0, 0.0, -0.05)))
 
 
-@pytest.mark.xfail(strict=True, reason="a FEM support id out of range raises a bare IndexError: "
-                   "reference_fem/loads.py:boundary_conditions (solid.support_fem_nodes)")
 def test_fem_support_out_of_range_is_a_named_parameter_error(blob):
     solid, sup, top = blob
     with pytest.raises(ParameterError, match=r"supports: node 9999 out of range \[0, 102\)"):
