@@ -175,12 +175,14 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
     # bottom row: |u| against distance from the contact, per form, low-k nodes red
     for p_i, (obj, heat) in enumerate(panels):
         ax = fig.add_subplot(bottom[0, p_i])
+        u_max = 0.0
         for form, marker in zip(FORMS, ("o", "x"), strict=True):
             f = series[(obj, heat)][form]
             X, P = f["rest_points"], f["points"]
             d = np.linalg.norm(X - X[f["contact"]], axis=1) / style.CM
             u = np.linalg.norm(P - X, axis=1) / style.CM
             low = low_conductivity(f["conductivity"])
+            u_max = max(u_max, float(np.max(u)))
             for sel, colour, region in ((~low, "0.35", "normal k"),
                                         (low, style.LOW_K_COLOUR, "low k")):
                 sel = sel & (u > 0)  # log axis: supports (u = 0) left out
@@ -195,8 +197,8 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
                      fontsize=7)
         ax.set_xlim(left=0)
         ax.set_yscale("log")
-        lo, hi = ax.get_ylim()
-        ax.set_ylim(max(lo, hi * 1e-7), hi)  # the far field of a narrow dimple is ~0
+        if u_max > 0:  # 7 decades below the largest |u|: a narrow dimple's far field is ~0
+            ax.set_ylim(u_max * 1e-7, u_max * 3)
         ax.grid(alpha=0.25, lw=0.5, which="major")
         ax.tick_params(labelsize=6)
         if p_i == 0:
