@@ -38,6 +38,16 @@ def _markdown_table(df: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+_NOT_PARAMETERS = ("metric.", "time.", "status", "message", "given.", "run_id", "name",
+                   "description")
+
+
+def _varying_parameters(runs: pd.DataFrame) -> list[str]:
+    """The scene columns that differ between the runs of a sweep (its axes, as stored)."""
+    cols = [c for c in runs.columns if "." in c and not c.startswith(_NOT_PARAMETERS)]
+    return [c for c in cols if runs[c].astype(str).nunique() > 1]
+
+
 def write_report(results_dir: str | os.PathLike = "results", path=None,
                  figures_note: str = "") -> Path:
     """Write ``results_dir/REPORT.md`` (or ``path``) from every ``*/runs.csv`` found."""
@@ -60,7 +70,8 @@ def write_report(results_dir: str | os.PathLike = "results", path=None,
         counts = runs["status"].value_counts().to_dict()
         parts.append(", ".join(f"{k}: {v}" for k, v in sorted(counts.items())) + "")
         parts.append("")
-        show = ["run_id", "status"] + [m for m in REPORT_METRICS if m in runs]
+        show = ["run_id", "status"] + _varying_parameters(runs) + [m for m in REPORT_METRICS
+                                                                 if m in runs]
         tab = runs[show].copy()
         tab.columns = [c.replace("metric.", "") for c in tab.columns]
         parts += [_markdown_table(tab), ""]
