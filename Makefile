@@ -22,7 +22,7 @@ test: $(STAMP)
 	$(BIN)/heatsim check
 
 reproduce: $(STAMP)
-	$(BIN)/heatsim reproduce
+	$(BIN)/heatsim reproduce --workers 2
 
 figures: $(STAMP)
 	$(BIN)/heatsim figures

@@ -238,7 +238,8 @@ def build_solid(scene: Scene, surf):
     if scene["geometry.shape"] == "plane":
         return extruded_plate(surf, scene["references.plate_thickness"],
                               n_layers=max(2, scene["references.n_layers"]))
-    return radial_solid(surf, n_layers=scene["references.n_layers"])
+    return radial_solid(surf, n_layers=scene["references.n_layers"],
+                        grading=scene["references.grading"])
 
 
 def preflight(scene: Scene) -> None:

@@ -82,8 +82,10 @@ def base_scene(quick: bool = False):
     10 x 10 ring net)."""
     from experiments.scene import load_scene
 
+    # P1, uniform layers: the FEM configurations and the level-1 "finest SVK" reference of
+    # docs/SPEED_VS_ERROR.md (the validation scene itself now asks for the P2 reference)
     over = {"contact.radius": CONTACT_RADIUS, "load.peak": SMALL, "references.svk_steps": 8,
-            "references.models": []}
+            "references.models": [], "references.order": 1, "references.grading": 1.0}
     if quick:  # the 102-node net (10 x 10 rings), for a study under a minute
         over.update({"geometry.n_u": 10, "geometry.n_v": 10})
     return load_scene(SCENE, overrides=over, name="pareto-quick" if quick else "pareto")

@@ -222,6 +222,9 @@ _FIELDS = [
        "nodes stay the first nodes).", lo=0, hi=4),
     _f("references.n_layers", "int", 3, "Radial layers (star-shaped bodies) or plate layers.",
        lo=1, hi=50),
+    _f("references.grading", "float", 1.0, "Radial layer grading of closed bodies (1 = "
+       "uniform; 2 = thinner layers near the surface, the reference of docs/FEM_REFERENCE.md).",
+       lo=0.0, open_lo=True, spec="FEM_NOTES §3"),
     _f("references.plate_thickness", "float", 0.01, "Plate thickness of the plane's FEM solid.",
        dim="length", lo=0.0, open_lo=True),
     _f("references.svk_steps", "int", 10, "SVK load steps.", lo=1, hi=1000),
