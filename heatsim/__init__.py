@@ -13,6 +13,10 @@ Public API (see README.md and docs/CONTRACT.md):
 - errors and warnings: :mod:`heatsim.errors`
 """
 
+from heatsim import mass_spring as _mass_spring  # noqa: F401  (registers closure "M")
+from heatsim.active_region import ActiveRegion
+from heatsim.closures import CLOSURES, register
+from heatsim.conduction import explicit_heat_bound, heat_operator
 from heatsim.errors import (
     DriftWarning,
     HeatsimError,
@@ -25,18 +29,14 @@ from heatsim.errors import (
     StabilityError,
     TimeStepError,
 )
-from heatsim.mesh import GridMesh, SurfaceMesh
-from heatsim.conduction import explicit_heat_bound, heat_operator
-from heatsim.heat_solves import make_heat_solve
-from heatsim.closures import CLOSURES, register
-from heatsim import mass_spring as _mass_spring  # noqa: F401  (registers closure "M")
-from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.loads import DisplacementControl, ForceRamp, StepHold
-from heatsim.trajectory import Trajectory
-from heatsim.model import HeatAnalogyModel
-from heatsim.kernels import FusedStepper
 from heatsim.haptic import HapticInterface, HapticSession
-from heatsim.active_region import ActiveRegion
+from heatsim.heat_solves import make_heat_solve
+from heatsim.kernels import FusedStepper
+from heatsim.loads import DisplacementControl, ForceRamp, StepHold
+from heatsim.mesh import GridMesh, SurfaceMesh
+from heatsim.model import HeatAnalogyModel
+from heatsim.parameters import ModelOptions, ModelParameters
+from heatsim.trajectory import Trajectory
 
 __version__ = "0.1.0"
 

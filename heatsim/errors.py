@@ -75,7 +75,7 @@ class DriftWarning(UserWarning):
 
 
 class SnapThroughWarning(UserWarning):
-    """The thermal negative stiffness at the contact exceeds half the tether (MODEL_SPEC §4 A, §6)."""
+    """The contact's thermal negative stiffness exceeds half the tether (MODEL_SPEC §4 A, §6)."""
 
 
 class PointLoadWarning(UserWarning):

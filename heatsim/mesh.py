@@ -31,7 +31,9 @@ COINCIDENT_TOL = 1e-9
 
 
 def _as_points(points) -> np.ndarray:
-    P = np.array(points, dtype=np.float64, order="C", copy=True)  # own the data: it is made read-only
+    P = np.array(
+        points, dtype=np.float64, order="C", copy=True
+    )  # own the data: it is made read-only
     if P.ndim != 2 or P.shape[1] != 3:
         raise MeshError(f"points must have shape (n_nodes, 3), got {P.shape}")
     if P.shape[0] == 0:
@@ -85,7 +87,10 @@ class _EdgeNet:
 
     @cached_property
     def neighbours(self) -> tuple[np.ndarray, np.ndarray]:
-        """Adjacency in CSR form ``(indptr, indices)``: neighbours of i are ``indices[indptr[i]:indptr[i+1]]``."""
+        """Adjacency in CSR form ``(indptr, indices)``.
+
+        The neighbours of i are ``indices[indptr[i]:indptr[i+1]]``.
+        """
         e = self.edges
         A = sp.csr_matrix(
             (np.ones(2 * self.n_edges), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])),
@@ -170,8 +175,12 @@ class SurfaceMesh(_EdgeNet):
         n = P.shape[0]
         out = np.flatnonzero((Fc < 0).any(axis=1) | (Fc >= n).any(axis=1))
         if out.size:
-            raise MeshError(f"face {out[0]} has a node index out of range [0, {n}): {Fc[out[0]].tolist()}")
-        rep = np.flatnonzero((Fc[:, 0] == Fc[:, 1]) | (Fc[:, 1] == Fc[:, 2]) | (Fc[:, 0] == Fc[:, 2]))
+            raise MeshError(
+                f"face {out[0]} has a node index out of range [0, {n}): {Fc[out[0]].tolist()}"
+            )
+        rep = np.flatnonzero(
+            (Fc[:, 0] == Fc[:, 1]) | (Fc[:, 1] == Fc[:, 2]) | (Fc[:, 0] == Fc[:, 2])
+        )
         if rep.size:
             raise MeshError(f"face {rep[0]} repeats a node: {Fc[rep[0]].tolist()}")
         used = np.zeros(n, bool)
@@ -209,7 +218,9 @@ class SurfaceMesh(_EdgeNet):
         bad = np.flatnonzero(counts > 2)
         if bad.size:
             e = edges[bad[0]]
-            raise MeshError(f"edge {bad[0]} ({e[0]}, {e[1]}) is non-manifold: shared by {counts[bad[0]]} faces")
+            raise MeshError(
+                f"edge {bad[0]} ({e[0]}, {e[1]}) is non-manifold: shared by {counts[bad[0]]} faces"
+            )
         a, b = self._half_edges
         forward = np.bincount(inv, weights=(a < b).astype(float), minlength=len(edges))
         flipped = np.flatnonzero((counts == 2) & (forward != 1))
@@ -227,7 +238,8 @@ class SurfaceMesh(_EdgeNet):
         small = np.flatnonzero(area < MIN_AREA_RATIO * lbar**2)
         if small.size:
             raise MeshError(
-                f"face {small[0]} {self.faces[small[0]].tolist()} is degenerate: area {area[small[0]]:.3g} "
+                f"face {small[0]} {self.faces[small[0]].tolist()} is degenerate: "
+                f"area {area[small[0]]:.3g} "
                 f"< {MIN_AREA_RATIO:g} * Lbar^2 = {MIN_AREA_RATIO * lbar**2:.3g}"
             )
         ang = np.degrees(self.angles())
@@ -235,7 +247,8 @@ class SurfaceMesh(_EdgeNet):
         if thin.size:
             f = thin[0]
             raise MeshError(
-                f"face {f} {self.faces[f].tolist()} is a sliver: smallest angle {ang[f].min():.3g} deg "
+                f"face {f} {self.faces[f].tolist()} is a sliver: "
+                f"smallest angle {ang[f].min():.3g} deg "
                 f"< {MIN_ANGLE_DEG} deg"
             )
 
@@ -321,18 +334,23 @@ class SurfaceMesh(_EdgeNet):
         return np.arctan2(1.0, self.cotangents(P))
 
     def edge_weights(self, P=None) -> np.ndarray:
-        r"""Dual-edge weights :math:`w_{ij} = \ell_{ij}/L_{ij} = \tfrac12(\cot\alpha_{ij} + \cot\beta_{ij})`.
+        r"""Dual-edge weights of Eq. 11.
+
+        :math:`w_{ij} = \ell_{ij}/L_{ij} = \tfrac12(\cot\alpha_{ij} + \cot\beta_{ij})`,
 
         ``(n_e,)``; a border edge has one term. Negative where the opposite angles sum above
         pi (obtuse, non-Delaunay; MODEL_SPEC §6). Used by Eq. 11/12.
         """
         cot = self.cotangents(P)
-        return 0.5 * np.bincount(self.face_edges.ravel(), weights=cot.ravel(), minlength=self.n_edges)
+        return 0.5 * np.bincount(
+            self.face_edges.ravel(), weights=cot.ravel(), minlength=self.n_edges
+        )
 
     def control_areas(self, P=None) -> np.ndarray:
         r"""Voronoi control areas A_i ``(n,)`` with Meyer's mixed rule for obtuse triangles.
 
-        Non-obtuse face: :math:`A_i \mathrel{+}= \tfrac18 (|e_{ij}|^2 \cot\gamma_k + |e_{ik}|^2 \cot\gamma_j)`;
+        Non-obtuse face:
+        :math:`A_i \mathrel{+}= \tfrac18 (|e_{ij}|^2 \cot\gamma_k + |e_{ik}|^2 \cot\gamma_j)`;
         obtuse face: half its area to the obtuse vertex, a quarter to each other (Meyer et al.
         2003). The areas sum to the surface area (Eq. 11: A_0 = A_abcdef).
         """
@@ -357,7 +375,12 @@ class SurfaceMesh(_EdgeNet):
         """Area-weighted unit vertex normals ``(n, 3)``."""
         c = self._face_cross(P)
         nrm = np.stack(
-            [np.bincount(self.faces.ravel(), weights=np.repeat(c[:, d], 3), minlength=self.n_nodes) for d in range(3)],
+            [
+                np.bincount(
+                    self.faces.ravel(), weights=np.repeat(c[:, d], 3), minlength=self.n_nodes
+                )
+                for d in range(3)
+            ],
             axis=1,
         )
         return nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
@@ -379,8 +402,9 @@ class SurfaceMesh(_EdgeNet):
         e = self.edges
         A = sp.csr_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
         A = (A + A.T).tocsr()[:head, :head]
-        perm = np.r_[np.asarray(reverse_cuthill_mckee(A, symmetric_mode=True)),
-                     np.arange(head, n)].astype(np.int64)
+        perm = np.r_[
+            np.asarray(reverse_cuthill_mckee(A, symmetric_mode=True)), np.arange(head, n)
+        ].astype(np.int64)
         inv = np.empty(n, dtype=np.int64)
         inv[perm] = np.arange(n)
         return SurfaceMesh(self.points[perm], inv[self.faces]), perm
@@ -538,7 +562,10 @@ class GridMesh(_EdgeNet):
         return self.boundary_nodes.size == 0
 
     def spacings(self, P=None):
-        """Chord spacings ``(dU_minus, dU_plus, dV_minus, dV_plus)`` of Eq. 9, each ``(n,)``; nan where missing."""
+        """Chord spacings ``(dU_minus, dU_plus, dV_minus, dV_plus)`` of Eq. 9.
+
+        Each is ``(n,)``; nan where the neighbour is missing.
+        """
         P = self._P(P)
         out = []
         for nb in (self.u_minus, self.u_plus, self.v_minus, self.v_plus):
@@ -572,7 +599,9 @@ class GridMesh(_EdgeNet):
         i, j = np.meshgrid(np.arange(i_max), np.arange(n_v - 1), indexing="xy")
         i, j = i.ravel(), j.ravel()
         i1 = (i + 1) % n_u
-        return _readonly(np.stack([j * n_u + i, j * n_u + i1, (j + 1) * n_u + i1, (j + 1) * n_u + i], 1))
+        return _readonly(
+            np.stack([j * n_u + i, j * n_u + i1, (j + 1) * n_u + i1, (j + 1) * n_u + i], 1)
+        )
 
     def triangulated(self) -> SurfaceMesh:
         """A triangle net on the same nodes for drawing and export (checkerboard split).

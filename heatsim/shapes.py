@@ -54,7 +54,9 @@ class Superquadric:
         if len(a) != 3 or not all(math.isfinite(x) and x > 0 for x in a):
             raise ParameterError(f"Superquadric.a must be three positive lengths, got {self.a}")
         if len(e) != 2 or not all(math.isfinite(x) and 0.1 <= x <= 4.0 for x in e):
-            raise ParameterError(f"Superquadric.eps must be two exponents in [0.1, 4], got {self.eps}")
+            raise ParameterError(
+                f"Superquadric.eps must be two exponents in [0.1, 4], got {self.eps}"
+            )
         object.__setattr__(self, "a", a)
         object.__setattr__(self, "eps", e)
 
@@ -64,8 +66,11 @@ class Superquadric:
         a1, a2, a3 = self.a
         ce = _spow(np.cos(eta), e1)
         return np.stack(
-            [a1 * ce * _spow(np.cos(omega), e2), a2 * ce * _spow(np.sin(omega), e2), a3 * _spow(np.sin(eta), e1)
-             * np.ones_like(omega)],
+            [
+                a1 * ce * _spow(np.cos(omega), e2),
+                a2 * ce * _spow(np.sin(omega), e2),
+                a3 * _spow(np.sin(eta), e1) * np.ones_like(omega),
+            ],
             axis=-1,
         )
 
@@ -75,8 +80,11 @@ class Superquadric:
         a1, a2, a3 = self.a
         ce = _spow(np.cos(eta), 2 - e1)
         n = np.stack(
-            [ce * _spow(np.cos(omega), 2 - e2) / a1, ce * _spow(np.sin(omega), 2 - e2) / a2,
-             _spow(np.sin(eta), 2 - e1) / a3 * np.ones_like(omega)],
+            [
+                ce * _spow(np.cos(omega), 2 - e2) / a1,
+                ce * _spow(np.sin(omega), 2 - e2) / a2,
+                _spow(np.sin(eta), 2 - e1) / a3 * np.ones_like(omega),
+            ],
             axis=-1,
         )
         return n / np.linalg.norm(n, axis=-1, keepdims=True)
@@ -90,14 +98,20 @@ class Superquadric:
         return xy ** (e2 / e1) + np.abs(x[..., 2] / a3) ** (2 / e1)
 
     def project_radially(self, x) -> np.ndarray:
-        """Move points along the ray from the centre onto the surface (f is homogeneous of degree 2/eps1)."""
+        """Move points along the ray from the centre onto the surface.
+
+        Barr's f is homogeneous of degree 2/eps1, so x f(x)^(-eps1/2) lies on f = 1.
+        """
         x = np.asarray(x, dtype=np.float64)
         f = self.inside_outside(x)
         return x * f[..., None] ** (-self.eps[0] / 2)
 
 
 def _rings(shape: Superquadric, n_u: int, n_v: int) -> np.ndarray:
-    """The n_u * n_v ring nodes, index j*n_u + i: omega_i = -pi + 2 pi i/n_u, eta_j = -pi/2 + (j+1/2) pi/n_v."""
+    """The n_u * n_v ring nodes, index j*n_u + i.
+
+    omega_i = -pi + 2 pi i/n_u, eta_j = -pi/2 + (j+1/2) pi/n_v (MODEL_SPEC §7).
+    """
     omega = -np.pi + 2 * np.pi * np.arange(n_u) / n_u
     eta = -np.pi / 2 + (np.arange(n_v) + 0.5) * np.pi / n_v
     W, H = np.meshgrid(omega, eta, indexing="xy")
@@ -106,11 +120,16 @@ def _rings(shape: Superquadric, n_u: int, n_v: int) -> np.ndarray:
 
 def _check_resolution(n_u: int, n_v: int) -> None:
     if n_u < 4 or n_v < 2 or n_u % 2:
-        raise ParameterError(f"superquadric net needs even n_u >= 4 and n_v >= 2, got n_u={n_u}, n_v={n_v}")
+        raise ParameterError(
+            f"superquadric net needs even n_u >= 4 and n_v >= 2, got n_u={n_u}, n_v={n_v}"
+        )
 
 
 def superquadric_grid(shape: Superquadric | None = None, n_u: int = 20, n_v: int = 20) -> GridMesh:
-    """The rectangular net of MODEL_SPEC §7: n_u * n_v ring nodes, periodic in u, wrapped across the poles."""
+    """The rectangular net of MODEL_SPEC §7.
+
+    n_u * n_v ring nodes, periodic in u, wrapped across the poles.
+    """
     shape = shape or Superquadric()
     _check_resolution(n_u, n_v)
     return GridMesh(_rings(shape, n_u, n_v), (n_u, n_v), periodic_u=True, pole_wrap=True)
@@ -214,11 +233,16 @@ def _plane_points(n_x: int, n_y: int, size) -> np.ndarray:
 
 
 def plane_grid(n_x: int = 20, n_y: int = 20, size=(0.1, 0.1)) -> GridMesh:
-    """The Fig. 4 plane as an open rectangular net in z = 0, centred at the origin (index j*n_x + i)."""
+    """The Fig. 4 plane as an open rectangular net in z = 0, centred at the origin.
+
+    Node (i, j) has index j*n_x + i.
+    """
     return GridMesh(_plane_points(n_x, n_y, size), (n_x, n_y))
 
 
-def plane_trimesh(n_x: int = 20, n_y: int = 20, size=(0.1, 0.1), split: str = "checkerboard") -> SurfaceMesh:
+def plane_trimesh(
+    n_x: int = 20, n_y: int = 20, size=(0.1, 0.1), split: str = "checkerboard"
+) -> SurfaceMesh:
     """The Fig. 4 plane as a triangle net on the same nodes as :func:`plane_grid`, normal +z.
 
     ``split="checkerboard"`` alternates diagonals (radially symmetric about the centre node
@@ -237,16 +261,50 @@ def plane_trimesh(n_x: int = 20, n_y: int = 20, size=(0.1, 0.1), split: str = "c
 def sphere_trimesh(level: int = 2, radius: float = 1.0) -> SurfaceMesh:
     """Icosphere: the icosahedron subdivided ``level`` times, nodes projected onto the sphere."""
     if level < 0 or not radius > 0:
-        raise ParameterError(f"sphere_trimesh needs level >= 0 and radius > 0, got {level}, {radius}")
+        raise ParameterError(
+            f"sphere_trimesh needs level >= 0 and radius > 0, got {level}, {radius}"
+        )
     t = (1 + math.sqrt(5)) / 2
     P = np.array(
-        [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
-         [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]], dtype=float
+        [
+            [-1, t, 0],
+            [1, t, 0],
+            [-1, -t, 0],
+            [1, -t, 0],
+            [0, -1, t],
+            [0, 1, t],
+            [0, -1, -t],
+            [0, 1, -t],
+            [t, 0, -1],
+            [t, 0, 1],
+            [-t, 0, -1],
+            [-t, 0, 1],
+        ],
+        dtype=float,
     )
     F = np.array(
-        [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
-         [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
-         [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]]
+        [
+            [0, 11, 5],
+            [0, 5, 1],
+            [0, 1, 7],
+            [0, 7, 10],
+            [0, 10, 11],
+            [1, 5, 9],
+            [5, 11, 4],
+            [11, 10, 2],
+            [10, 7, 6],
+            [7, 1, 8],
+            [3, 9, 4],
+            [3, 4, 2],
+            [3, 2, 6],
+            [3, 6, 8],
+            [3, 8, 9],
+            [4, 9, 5],
+            [2, 4, 11],
+            [6, 2, 10],
+            [8, 6, 7],
+            [9, 8, 1],
+        ]
     )
 
     def proj(x):
@@ -268,7 +326,10 @@ def support_bottom(mesh, fraction: float = 0.3) -> np.ndarray:
     z = mesh.points[:, 2]
     zmin, zmax = float(z.min()), float(z.max())
     if zmax - zmin <= 0:
-        raise MeshError("support_bottom needs a mesh with a vertical extent (a flat plane has none; use its border)")
+        raise MeshError(
+            "support_bottom needs a mesh with a vertical extent "
+            "(a flat plane has none; use its border)"
+        )
     return mesh.nodes_below(zmin + fraction * (zmax - zmin) / 2)
 
 

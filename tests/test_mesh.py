@@ -6,7 +6,13 @@ from numpy.testing import assert_allclose
 
 from heatsim.errors import MeshError
 from heatsim.mesh import GridMesh, SurfaceMesh
-from heatsim.shapes import plane_grid, plane_trimesh, sphere_trimesh, superquadric_grid, superquadric_trimesh
+from heatsim.shapes import (
+    plane_grid,
+    plane_trimesh,
+    sphere_trimesh,
+    superquadric_grid,
+    superquadric_trimesh,
+)
 
 TET_P = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
 TET_F = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
@@ -16,7 +22,8 @@ def test_closed_mesh_euler_characteristic_and_orientation():
     m = superquadric_trimesh()
     assert (m.n_nodes, m.n_faces, m.n_edges) == (402, 800, 1200)
     assert m.n_nodes - m.n_edges + m.n_faces == 2
-    assert m.is_closed and m.boundary_nodes.size == 0
+    assert m.is_closed
+    assert m.boundary_nodes.size == 0
     assert m.signed_volume() > 0
     assert (m.edge_faces >= 0).all()
 
@@ -64,7 +71,9 @@ def test_equilateral_weights_and_areas():
     assert_allclose(w[shared], 1 / np.sqrt(3), rtol=1e-14)
     assert_allclose(np.delete(w, shared), 0.5 / np.sqrt(3), rtol=1e-14)
     assert_allclose(m.control_areas().sum(), 2 * h / 2, rtol=1e-14)
-    assert_allclose(m.control_areas()[0], h / 2 / 3, rtol=1e-14)  # acute: Voronoi = barycentric here
+    assert_allclose(
+        m.control_areas()[0], h / 2 / 3, rtol=1e-14
+    )  # acute: Voronoi = barycentric here
 
 
 def test_mixed_area_rule_for_an_obtuse_triangle():
@@ -104,17 +113,21 @@ def test_delaunay_flips_remove_negative_weights():
     assert (m.edge_weights() < 0).any()
     d = m.delaunay_flipped()
     assert (d.edge_weights() >= -1e-12).all()
-    assert d.n_edges == m.n_edges and d.is_closed and d.signed_volume() > 0
+    assert d.n_edges == m.n_edges
+    assert d.is_closed
+    assert d.signed_volume() > 0
     assert_allclose(d.points, m.points)
 
 
 def test_grid_pole_wrap_neighbours():
     g = superquadric_grid()
     n_u, n_v = g.shape
-    assert (g.degree == 4).all() and g.is_closed
+    assert (g.degree == 4).all()
+    assert g.is_closed
     assert g.v_minus[3] == 13  # ring 0: node i -> (i + 10) mod 20 on the same ring
     assert g.v_plus[(n_v - 1) * n_u + 15] == (n_v - 1) * n_u + 5
-    assert g.u_minus[0] == 19 and g.u_plus[19] == 0
+    assert g.u_minus[0] == 19
+    assert g.u_plus[19] == 0
     assert g.u_plus[g.u_minus[57]] == 57
 
 
@@ -123,7 +136,8 @@ def test_open_grid_border_and_areas():
     assert g.boundary_nodes.size == 2 * 11 + 2 * 4
     assert_allclose(g.control_areas().sum(), 0.5, rtol=1e-12)
     um, up, vm, vp = g.spacings()
-    assert np.isnan(um[0]) and np.isnan(vm[0])
+    assert np.isnan(um[0])
+    assert np.isnan(vm[0])
     assert_allclose(up[0], 0.1, rtol=1e-12)
     assert_allclose(vp[0], 0.1, rtol=1e-12)
     t = g.triangulated()

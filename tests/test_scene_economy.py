@@ -26,8 +26,13 @@ print(json.dumps({
 
 
 def test_a_scene_without_references_never_imports_the_fem():
-    out = subprocess.run([sys.executable, "-c", PROBE, str(SCENE)], capture_output=True,
-                         text=True, check=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-c", PROBE, str(SCENE)],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=300,
+    )
     info = json.loads(out.stdout.strip().splitlines()[-1])
     assert info["status"] == "ok"
     assert info["fem_loaded"] == []
@@ -39,9 +44,13 @@ def test_trajectory_stores_only_the_requested_outputs():
     from heatsim.shapes import superquadric_trimesh, support_bottom, top_node
 
     mesh = superquadric_trimesh(n_u=10, n_v=8)
-    model = HeatAnalogyModel(mesh, support_bottom(mesh), top_node(mesh),
-                             ModelParameters(mass=1e-3, damping=1.0, young=1e4),
-                             ModelOptions(closure="A", heat_options={"weights": "clamped"}))
+    model = HeatAnalogyModel(
+        mesh,
+        support_bottom(mesh),
+        top_node(mesh),
+        ModelParameters(mass=1e-3, damping=1.0, young=1e4),
+        ModelOptions(closure="A", heat_options={"weights": "clamped"}),
+    )
     traj = model.simulate(StepHold(force=0.01, hold=0.2), output_times=[0.05])
     assert traj.n_steps > 10
     assert len(traj.positions) == 2  # t = 0.05 and the final state, not one per step
@@ -52,5 +61,7 @@ def test_mesh_geometry_is_computed_once():
     from heatsim.shapes import superquadric_trimesh
 
     mesh = superquadric_trimesh()
-    assert mesh.edges is mesh.edges and mesh.incidence is mesh.incidence
-    assert mesh.face_edges is mesh.face_edges and mesh.neighbours is mesh.neighbours
+    assert mesh.edges is mesh.edges
+    assert mesh.incidence is mesh.incidence
+    assert mesh.face_edges is mesh.face_edges
+    assert mesh.neighbours is mesh.neighbours

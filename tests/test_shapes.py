@@ -32,7 +32,9 @@ def test_ellipsoid_normal_matches_the_gradient():
     eta, om = np.array([0.3, -1.0]), np.array([2.0, 0.5])
     x = s.point(eta, om)
     grad = x / np.array(s.a) ** 2
-    assert_allclose(s.normal(eta, om), grad / np.linalg.norm(grad, axis=1, keepdims=True), rtol=1e-12)
+    assert_allclose(
+        s.normal(eta, om), grad / np.linalg.norm(grad, axis=1, keepdims=True), rtol=1e-12
+    )
 
 
 def test_radial_projection_lands_on_the_surface():
@@ -58,14 +60,16 @@ def test_refined_superquadric_keeps_poles_last_and_reaches_200k_nodes():
     assert top_node(m) == m.n_nodes - 1
     assert_allclose(Superquadric().inside_outside(m.points), 1.0, rtol=1e-9)
     g = superquadric_grid(n_u=448, n_v=448)
-    assert g.n_nodes == 200_704 and (g.degree == 4).all()
+    assert g.n_nodes == 200_704
+    assert (g.degree == 4).all()
 
 
 def test_support_is_the_bottom_rings():
     m = superquadric_trimesh()
     B = support_bottom(m)
     assert_allclose(B, np.flatnonzero(m.points[:, 2] <= -0.04 + 0.3 * 0.04))
-    assert (m.n_nodes - 2) in B and (m.n_nodes - 1) not in B
+    assert (m.n_nodes - 2) in B
+    assert (m.n_nodes - 1) not in B
 
 
 def test_plane_nets_share_nodes_and_contact():
