@@ -8,7 +8,11 @@ sweep goes on when one run fails.
 
 from __future__ import annotations
 
+import os
+import pickle
 import signal
+import subprocess
+import sys
 import threading
 import time
 import traceback
@@ -74,8 +78,9 @@ def run_scene(scene: Scene) -> RunResult:
 
 def execute_run(task) -> dict:
     """Worker entry point: ``task = (run_fn, scene_dict[, time_limit])`` -> plain-data result;
-    never raises. ``time_limit`` (s): a run still going after it is recorded as failed (SIGALRM,
-    so only in a process's main thread: serial and pool; not enforced in Dask worker threads).
+    never raises. ``time_limit`` (s): a run still going after it is recorded as failed (SIGALRM
+    in a process's main thread: serial and pool; elsewhere, e.g. in a Dask worker thread, the
+    run goes to a child Python process that is killed at the limit, see `_execute_in_child`).
 
     The returned dict has ``row`` (scene columns + status, message, metrics, timings),
     ``curves`` (dict of lists, with run_id) and ``fields`` (dict of arrays).
@@ -86,6 +91,8 @@ def execute_run(task) -> dict:
     row = scene_columns(scene)
     alarm = (time_limit is not None and hasattr(signal, "setitimer")
              and threading.current_thread() is threading.main_thread())
+    if time_limit is not None and not alarm:  # e.g. a Dask worker thread
+        return _execute_in_child(task, scene, row)
     t0 = time.perf_counter()
     try:
         with _RUN_LOCK:
@@ -124,3 +131,36 @@ def execute_run(task) -> dict:
     cdict = {c: curves[c].tolist() for c in CURVE_COLUMNS[1:]} if len(curves) else {
         c: [] for c in CURVE_COLUMNS[1:]}
     return {"run_id": scene.run_id, "row": row, "curves": cdict, "fields": fields}
+
+
+#: seconds a child run process may take beyond the run's time limit (interpreter start, imports)
+CHILD_STARTUP = 60.0
+
+_CHILD = ("import pickle, sys; from experiments.runner import execute_run; "
+          "sys.stdout.buffer.write(pickle.dumps(execute_run(pickle.loads(sys.stdin.buffer.read()))))")
+
+
+def _execute_in_child(task, scene: Scene, row: dict) -> dict:
+    """Run ``task`` in a child Python process, where SIGALRM enforces its time limit.
+
+    For threads that cannot take a signal (Dask workers). The child inherits this process's
+    ``sys.path`` so that ``run_fn`` unpickles; it is killed outright past the limit plus
+    ``CHILD_STARTUP``; a child that dies is a failed row naming its exit status.
+    """
+    time_limit = float(task[2])
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    t0 = time.perf_counter()
+    try:
+        out = subprocess.run([sys.executable, "-c", _CHILD], input=pickle.dumps(task),
+                             capture_output=True, timeout=time_limit + CHILD_STARTUP,
+                             check=True, env=env)
+        return pickle.loads(out.stdout)
+    except subprocess.TimeoutExpired:
+        msg = f"RunTimeout: exceeded the per-run time limit of {time_limit:g} s (child killed)"
+    except subprocess.CalledProcessError as exc:
+        tail = exc.stderr.decode(errors="replace").strip().splitlines()[-1:] or [""]
+        msg = f"WorkerLost: run process exited with status {exc.returncode}: {tail[0]}"
+    row = dict(row, status="failed", message=msg)
+    row["time.total"] = time.perf_counter() - t0
+    return {"run_id": scene.run_id, "row": row, "fields": {},
+            "curves": {c: [] for c in CURVE_COLUMNS[1:]}}

@@ -257,3 +257,21 @@ def test_concurrent_runs_do_not_share_warnings(tmp_path, monkeypatch):
     serial = execute_run((run_scene, quiet.to_dict()))["row"]["message"]
     assert "DriftWarning" not in serial
     assert out["B"]["row"]["message"] == serial  # the quiet run's message is its own
+
+
+@pytest.mark.slow
+def test_time_limit_holds_in_dask_worker_threads(tmp_path):
+    """A Dask worker thread cannot take SIGALRM: the limited run goes to a killable child."""
+    distributed = pytest.importorskip("distributed")
+    p = _sweep_file(tmp_path, '"model.damping" = [1.0, 99.0]')
+    t0 = time.perf_counter()
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  protocol="tcp", host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        runs = run_sweep(load_sweep(p), tmp_path / "dask", run_fn=slow_fake_run,
+                         dask=cluster.scheduler_address, progress=False, time_limit=3.0)
+    assert time.perf_counter() - t0 < 50.0  # the 60 s run was stopped
+    st = runs.set_index("model.damping")
+    assert st.loc[1.0, "status"] == "ok"
+    assert st.loc[99.0, "status"] == "failed"
+    assert "time limit of 3 s" in st.loc[99.0, "message"]
