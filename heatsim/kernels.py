@@ -50,7 +50,7 @@ def _jit(f):
 
 
 # ------------------------------------------------------------------------ compiled kernel
-def _steps_full_py(n_steps, mode, sweeps, omega, Kp, Ki, Kd, diag_slot, hg, c, Qc, n_sub, u, qc,
+def _steps_py(n_steps, mode, sweeps, omega, Kp, Ki, Kd, diag_slot, hg, c, Qc, n_sub, u, qc,
               theta, work, T, T0, nodes, elist,
               ei, ej, ke, literal, kv,
               P, V, X, g, kappa, tether, inv_m, gamma, dt, pinned, F, symplectic,
@@ -59,7 +59,9 @@ def _steps_full_py(n_steps, mode, sweeps, omega, Kp, Ki, Kd, diag_slot, hg, c, Q
     (all of them, or an active region with its frozen ghost ring: hg = 0, pinned);
     out = [steps done, flag, fastest node]."""
     nn = nodes.shape[0]
-    full = True  # every node and edge: nodes[i] = i (no indirection)
+    # every node and every edge (nodes, elist are sorted: then nodes[i] = i, elist[e] = e):
+    # skip the indirection (LLVM unswitches the loops on this flag)
+    full = nn == P.shape[0] and elist.shape[0] == ei.shape[0]
     done = 0
     flag = 0
     imax = 0
@@ -256,222 +258,14 @@ def _steps_full_py(n_steps, mode, sweeps, omega, Kp, Ki, Kd, diag_slot, hg, c, Q
     out[2] = imax
 
 
-
-def _steps_region_py(n_steps, mode, sweeps, omega, Kp, Ki, Kd, diag_slot, hg, c, Qc, n_sub, u, qc,
-              theta, work, T, T0, nodes, elist,
-              ei, ej, ke, literal, kv,
-              P, V, X, g, kappa, tether, inv_m, gamma, dt, pinned, F, symplectic,
-              kin, target, target_vel, R, v2, P_ref, tol2, Lmin2, out):
-    """`n_steps` steps of the §2 loop in place on the nodes `nodes` and the edges `elist`
-    (all of them, or an active region with its frozen ghost ring: hg = 0, pinned);
-    out = [steps done, flag, fastest node]."""
-    nn = nodes.shape[0]
-    full = False
-    done = 0
-    flag = 0
-    imax = 0
-    for _s in range(n_steps):
-        # ---- heat (Eq. 9-12) on theta = T - T0, supports hold 0 (hg = 0 there)
-        if mode == 0 or mode == 2:
-            # Jacobi x += omega/K_ii (b - K x), or explicit x += h/C (Q - K x); ping-pong
-            n_it = sweeps if mode == 0 else n_sub
-            src = theta
-            dst = work
-            for _w in range(n_it):
-                for ii in range(nn):
-                    i = ii if full else nodes[ii]
-                    if hg[i] == 0.0:
-                        dst[i] = src[i]
-                        continue
-                    b = Qc if i == c else 0.0
-                    if mode == 0:
-                        s = 0.0
-                        for p in range(Kp[i], Kp[i + 1]):
-                            s += Kd[p] * src[Ki[p]]
-                        dst[i] = src[i] + hg[i] * (b - s)
-                    else:
-                        r = b
-                        for p in range(Kp[i], Kp[i + 1]):
-                            r -= Kd[p] * src[Ki[p]]
-                        dst[i] = src[i] + hg[i] * r
-                src, dst = dst, src
-            if n_it % 2 == 1:  # the result is in work
-                for ii in range(nn):
-                    i = ii if full else nodes[ii]
-                    theta[i] = work[i]
-                    T[i] = T0 + work[i]
-            else:
-                for ii in range(nn):
-                    i = ii if full else nodes[ii]
-                    T[i] = T0 + theta[i]
-        elif mode == 1:  # Gauss-Seidel / SOR in place, mesh order
-            for _w in range(sweeps):
-                for ii in range(nn):
-                    i = ii if full else nodes[ii]
-                    if hg[i] == 0.0:
-                        continue
-                    acc = Qc if i == c else 0.0
-                    for p in range(Kp[i], Kp[i + 1]):
-                        j = Ki[p]
-                        if j != i:
-                            acc -= Kd[p] * theta[j]
-                    theta[i] = (1.0 - omega) * theta[i] + omega * acc / Kd[diag_slot[i]]
-            for ii in range(nn):
-                i = ii if full else nodes[ii]
-                T[i] = T0 + theta[i]
-        else:  # steady: theta = q_c u
-            for ii in range(nn):
-                i = ii if full else nodes[ii]
-                theta[i] = qc * u[i]
-                T[i] = T0 + theta[i]
-        # ---- thermal force g^th (Eq. 17-19): one pass over the edges, f_e added to both
-        # ends (F2), in edge order (the order of the incidence product of the numpy path)
-        for ii in range(nn):
-            i = ii if full else nodes[ii]
-            g[i, 0] = 0.0
-            g[i, 1] = 0.0
-            g[i, 2] = 0.0
-        for ee in range(elist.shape[0]):
-            e = ee if full else elist[ee]
-            a = ei[e]
-            bb = ej[e]
-            d0 = P[bb, 0] - P[a, 0]
-            d1 = P[bb, 1] - P[a, 1]
-            d2 = P[bb, 2] - P[a, 2]
-            L2 = d0 * d0 + d1 * d1 + d2 * d2
-            if literal:
-                cc = (kv[a] * T[a] - kv[bb] * T[bb]) / L2
-            else:
-                cc = (T[a] - T[bb]) * ke[e] / L2
-            f0 = cc * d0
-            f1 = cc * d1
-            f2 = cc * d2
-            g[a, 0] += f0
-            g[a, 1] += f1
-            g[a, 2] += f2
-            g[bb, 0] += f0
-            g[bb, 1] += f1
-            g[bb, 2] += f2
-        # ---- tether (§4 A) and Eq. 22 / symplectic update, supports pinned; speed and
-        # geometry-refresh tests
-        vmax = -1.0
-        imax = 0
-        dmax = 0.0
-        bad = False
-        for ii in range(nn):
-            i = ii if full else nodes[ii]
-            p0 = P[i, 0]
-            p1 = P[i, 1]
-            p2 = P[i, 2]
-            g0 = g[i, 0]
-            g1 = g[i, 1]
-            g2 = g[i, 2]
-            if tether:
-                k = kappa[i]
-                g0 += k * (p0 - X[i, 0])
-                g1 += k * (p1 - X[i, 1])
-                g2 += k * (p2 - X[i, 2])
-                g[i, 0] = g0
-                g[i, 1] = g1
-                g[i, 2] = g2
-            r0 = -g0
-            r1 = -g1
-            r2 = -g2
-            if pinned[i]:
-                P[i, 0] = X[i, 0]
-                P[i, 1] = X[i, 1]
-                P[i, 2] = X[i, 2]
-                V[i, 0] = 0.0
-                V[i, 1] = 0.0
-                V[i, 2] = 0.0
-                R[i, 0] = r0
-                R[i, 1] = r1
-                R[i, 2] = r2
-                v2[i] = 0.0
-                continue
-            if i == c and not kin:
-                r0 += F[0]
-                r1 += F[1]
-                r2 += F[2]
-            R[i, 0] = r0
-            R[i, 1] = r1
-            R[i, 2] = r2
-            gm = gamma[i]
-            im = inv_m[i]
-            v0 = V[i, 0]
-            v1 = V[i, 1]
-            w2 = V[i, 2]
-            a0 = (r0 - gm * v0) * im
-            a1 = (r1 - gm * v1) * im
-            a2 = (r2 - gm * w2) * im
-            if symplectic:
-                v0 += dt * a0
-                v1 += dt * a1
-                w2 += dt * a2
-                p0 += dt * v0
-                p1 += dt * v1
-                p2 += dt * w2
-            else:
-                p0 += dt * v0
-                p1 += dt * v1
-                p2 += dt * w2
-                v0 += dt * a0
-                v1 += dt * a1
-                w2 += dt * a2
-            P[i, 0] = p0
-            P[i, 1] = p1
-            P[i, 2] = p2
-            V[i, 0] = v0
-            V[i, 1] = v1
-            V[i, 2] = w2
-            s = v0 * v0 + v1 * v1 + w2 * w2
-            v2[i] = s
-            if not s == s:
-                bad = True
-            elif s > vmax:
-                vmax = s
-                imax = i
-            e0 = p0 - P_ref[i, 0]
-            e1 = p1 - P_ref[i, 1]
-            e2 = p2 - P_ref[i, 2]
-            dd = e0 * e0 + e1 * e1 + e2 * e2
-            if dd > dmax:
-                dmax = dd
-        if kin and not pinned[c]:  # displacement-controlled contact (model._advance)
-            for d in range(3):
-                P[c, d] = target[d]
-                V[c, d] = target_vel[d]
-                R[c, d] = 0.0
-            s = target_vel[0] ** 2 + target_vel[1] ** 2 + target_vel[2] ** 2
-            v2[c] = s
-            if s > v2[imax]:
-                imax = c
-                vmax = s
-            e0 = P[c, 0] - P_ref[c, 0]
-            e1 = P[c, 1] - P_ref[c, 1]
-            e2 = P[c, 2] - P_ref[c, 2]
-            dmax = max(dmax, e0 * e0 + e1 * e1 + e2 * e2)
-        done += 1
-        if bad or vmax * dt * dt > Lmin2:
-            flag = 1
-            break
-        if dmax > tol2:
-            flag = 2
-            break
-    out[0] = done
-    out[1] = flag
-    out[2] = imax
-
-
-_steps_full_numba = _jit(_steps_full_py)
-_steps_region_numba = _jit(_steps_region_py)
+_steps_numba = _jit(_steps_py)
 
 
 def _steps_numpy(n_steps, mode, sweeps, omega, K, Kd_diag, hg, c, Qc, n_sub, u, qc,
                  theta, T, T0, inc_rows, adj_k_edge, edges, literal, kv, P, V, X, g, kappa,
                  tether, inv_m, gamma, dt, pinned, F, symplectic, kin, target, target_vel,
                  R, v2, P_ref, tol2, Lmin2, out, incidence):
-    """Numpy twin of `_steps_full_py` / `_steps_region_py` (vectorised; the reference)."""
+    """Numpy twin of `_steps_py` (vectorised; the reference)."""
     free = hg != 0.0
     b = np.zeros_like(theta)
     b[c] = Qc
@@ -796,8 +590,7 @@ class FusedStepper:
             k = min(per_call, n_steps - done_total)
             K = heat._K
             if self.backend == "numba":
-                kernel = _steps_full_numba if self.region is None else _steps_region_numba
-                kernel(k, self.mode, self.sweeps, self.omega, K.indptr, K.indices, K.data,
+                _steps_numba(k, self.mode, self.sweeps, self.omega, K.indptr, K.indices, K.data,
                              heat._asm.diag_slot, hg, c, Qc, n_sub, u, q, self._theta,
                              self._work, self._T, self.T0, self._nodes, self._elist, self.ei,
                              self.ej, self.k_edge, self.literal, self.kv, P, V, m.X, self._g,
