@@ -11,6 +11,7 @@ seam): ``_K`` (CSR, fixed pattern), ``_asm.diag_slot``, ``_free_f``, ``_area``, 
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 
 import numpy as np
 import scipy.sparse as sp
@@ -31,7 +32,7 @@ DEFAULT_SAFETY = 0.9
 DEFAULT_REFRESH_TOL = 0.05
 
 
-class HeatSolve:
+class HeatSolve(ABC):
     """Common state and geometry handling of the four heat solves (not used directly).
 
     Parameters
@@ -200,5 +201,6 @@ class HeatSolve:
         i = int(np.argmin(b))
         return float(b[i]), int(self._free[i])
 
-    def advance(self, P, q, dt):  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abstractmethod
+    def advance(self, P, q, dt):
+        """Advance the field on positions P with source q (per area) over dt; return T (n,)."""

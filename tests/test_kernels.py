@@ -48,7 +48,7 @@ def _dt(model):
     return 2e-3
 
 
-def _compare(ref, new):
+def _assert_same_state(ref, new):
     assert_allclose(0.0, _rel(new.P - new.X, ref.P - ref.X), atol=RTOL)
     assert_allclose(0.0, _rel(new.V, ref.V), atol=RTOL)
     assert_allclose(0.0, _rel(new.T - new.params.T0, ref.T - ref.params.T0), atol=RTOL)
@@ -87,7 +87,7 @@ def test_fused_matches_model_step(sq, opts, backend):
     assert new.n_steps == ref.n_steps == 40
     assert new.heat.stats["assemblies"] == ref.heat.stats["assemblies"] > 1
     assert np.abs(ref.P - ref.X).max() > 0
-    _compare(ref, new)
+    _assert_same_state(ref, new)
 
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
@@ -103,7 +103,7 @@ def test_fused_literal_anisotropy_and_T0(sq, backend):
         for _ in range(30):
             ref.step(F, dt=2e-3)
         fs.advance(F, 2e-3, n_steps=30)
-        _compare(ref, new)
+        _assert_same_state(ref, new)
 
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
@@ -122,7 +122,7 @@ def test_fused_displacement_control_matches_probe_step(sq, backend):
         r_new = fs.advance(new.K_H * u, dt, target=probe,
                            target_velocity=(probe - new.P[c]) / dt)
     assert_allclose(r_new, r_ref, rtol=RTOL, atol=RTOL * np.abs(r_ref).max())
-    _compare(ref, new)
+    _assert_same_state(ref, new)
 
 
 def test_fused_grid_mesh():
@@ -135,7 +135,7 @@ def test_fused_grid_mesh():
     for _ in range(20):
         ref.step(F, dt=2e-3)
     fs.advance(F, 2e-3, n_steps=20)
-    _compare(ref, new)
+    _assert_same_state(ref, new)
 
 
 def test_unsupported_configuration_is_named(sq):
