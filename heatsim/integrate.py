@@ -187,13 +187,8 @@ def fused_step(P, V, g, F, c, inv_m, gamma, dt, pinned, X, symplectic, R, v2, ba
         return _fused_step_numba(P, V, g, F, c, inv_m, gamma, dt, pinned, X, symplectic, R, v2)
     np.negative(g, out=R)
     R[c] += F
-    acc = (R - gamma[:, None] * V) * inv_m[:, None]
-    if symplectic:
-        V += dt * acc
-        P += dt * V
-    else:
-        P += dt * V
-        V += dt * acc
+    update = symplectic_euler_step if symplectic else forward_euler_step
+    update(P, V, R, inv_m[:, None], gamma[:, None], dt, np.empty_like(V))
     P[pinned] = X[pinned]
     V[pinned] = 0.0
     np.einsum("ij,ij->i", V, V, out=v2)

@@ -29,6 +29,7 @@ import math
 import numpy as np
 
 from heatsim.errors import ParameterError, StabilityError
+from heatsim.integrate import forward_euler_step, symplectic_euler_step
 
 try:  # numba is a declared dependency; the numpy path is the reference
     from numba import njit
@@ -271,6 +272,7 @@ def _steps_numpy(n_steps, mode, sweeps, omega, K, Kd_diag, hg, c, Qc, n_sub, u, 
     b[c] = Qc
     done, flag, imax = 0, 0, 0
     ei, ej = edges[:, 0], edges[:, 1]
+    acc = np.empty_like(V)
     for _s in range(n_steps):
         if mode == 0:
             for _w in range(sweeps):
@@ -306,13 +308,8 @@ def _steps_numpy(n_steps, mode, sweeps, omega, K, Kd_diag, hg, c, Qc, n_sub, u, 
         np.negative(g, out=R)
         if not kin:
             R[c] += F
-        acc = (R - gamma[:, None] * V) * inv_m[:, None]
-        if symplectic:
-            V += dt * acc
-            P += dt * V
-        else:
-            P += dt * V
-            V += dt * acc
+        update = symplectic_euler_step if symplectic else forward_euler_step
+        update(P, V, R, inv_m[:, None], gamma[:, None], dt, acc)
         P[pinned] = X[pinned]
         V[pinned] = 0.0
         if kin:

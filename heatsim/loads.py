@@ -104,16 +104,15 @@ def _ramp_segments(rate, peak, hold, unload):
 
 
 @dataclass(frozen=True)
-class ForceRamp(Protocol):
-    """Force ramp at constant `rate` (N/s) to `peak` (N), optional hold (s) and unloading at the
-    same rate (Fig. 5, §3 F6, §8.21)."""
+class _Ramp(Protocol):
+    """Ramp at constant `rate` to `peak`, optional hold (s) and unloading at the same rate;
+    the quantity ramped (force or contact displacement) is set by the subclass's `kind`."""
 
     rate: float
     peak: float
     hold: float = 0.0
     unload: bool = False
     direction: np.ndarray = field(default=(0.0, 0.0, -1.0))
-    kind = "force"
 
     def __post_init__(self):
         object.__setattr__(self, "rate", _check("rate", self.rate))
@@ -122,6 +121,14 @@ class ForceRamp(Protocol):
         object.__setattr__(self, "direction", _unit(self.direction))
         object.__setattr__(self, "segments",
                            _ramp_segments(self.rate, self.peak, self.hold, self.unload))
+
+
+@dataclass(frozen=True)
+class ForceRamp(_Ramp):
+    """Force ramp at constant `rate` (N/s) to `peak` (N), optional hold (s) and unloading at the
+    same rate (Fig. 5, §3 F6, §8.21)."""
+
+    kind = "force"
 
 
 @dataclass(frozen=True)
@@ -143,21 +150,8 @@ class StepHold(Protocol):
 
 
 @dataclass(frozen=True)
-class DisplacementControl(Protocol):
+class DisplacementControl(_Ramp):
     """Prescribed contact displacement (haptic mode, §8.17): ramp at `rate` (m/s) to `peak` (m),
     optional hold and unloading; the model reports the reaction F_c = m a + gamma V + g_c."""
 
-    rate: float
-    peak: float
-    hold: float = 0.0
-    unload: bool = False
-    direction: np.ndarray = field(default=(0.0, 0.0, -1.0))
     kind = "displacement"
-
-    def __post_init__(self):
-        object.__setattr__(self, "rate", _check("rate", self.rate))
-        object.__setattr__(self, "peak", _check("peak", self.peak))
-        object.__setattr__(self, "hold", _check("hold", self.hold, allow_zero=True))
-        object.__setattr__(self, "direction", _unit(self.direction))
-        object.__setattr__(self, "segments",
-                           _ramp_segments(self.rate, self.peak, self.hold, self.unload))

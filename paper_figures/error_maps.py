@@ -17,7 +17,7 @@ from matplotlib import colors as mcolors
 
 from paper_figures import style
 from paper_figures.io import Needs
-from paper_figures.profiles import FEM_KEYS, _closure_of, closure_runs, load_direction
+from paper_figures.profiles import FEM_KEYS, _closure_of, closure_fields, load_direction
 
 __all__ = ["FIGURES", "relative_error", "draw"]
 
@@ -44,20 +44,7 @@ def relative_error(u_model: np.ndarray, u_ref: np.ndarray, contact: int) -> np.n
 
 def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
     needs = Needs(NAME, results_dir)
-    rs, runs = closure_runs(needs, "closure comparison with FEM fields")
-    keys = ("rest_points", "points", "faces", "contact")
-    data = []
-    order = {c: i for i, c in enumerate(style.CLOSURE_STYLE)}
-    if len(runs):
-        runs = runs.iloc[np.argsort([order.get(_closure_of(r), 99) for _, r in runs.iterrows()],
-                                    kind="stable")]
-    for _, row in runs.iterrows():
-        f = needs.fields(rs, row, keys)
-        if f is not None:
-            if str(row.get("geometry.shape", "")) != "plane":  # grid nets: close the poles
-                f = dict(f, faces=style.cap_holes(f["faces"]))
-            data.append((row, f))
-    needs.check()
+    rs, data = closure_fields(needs)
 
     models = [m for m, k in FEM_KEYS.items() if any(k in f for _, f in data)]
     fem = {m: next(f[FEM_KEYS[m]] for _, f in data if FEM_KEYS[m] in f) for m in models}

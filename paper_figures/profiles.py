@@ -22,7 +22,7 @@ from paper_figures import style
 from paper_figures.io import Needs, ResultSet, select_runs
 
 __all__ = ["FIGURES", "CANDIDATES", "FEM_KEYS", "geodesic_distance", "load_direction",
-           "split_displacement", "closure_runs", "draw"]
+           "split_displacement", "closure_runs", "closure_fields", "draw"]
 
 NAME = "profiles"
 #: result-set names tried first for the closure comparison
@@ -148,6 +148,29 @@ def _closure_of(row) -> str:
     return str(next(row[c] for c in row.index if str(c).endswith("closure")))
 
 
+def closure_fields(needs: Needs) -> tuple[ResultSet | None, list]:
+    """The result set and ``[(row, fields)]`` of the closure comparison, in the style's
+    closure order, with the pole holes of grid nets closed for drawing.
+
+    Raises the collected `MissingResults`.
+    """
+    rs, runs = closure_runs(needs, "closure comparison with FEM fields")
+    keys = ("rest_points", "points", "faces", "contact")
+    order = {c: i for i, c in enumerate(style.CLOSURE_STYLE)}
+    if len(runs):
+        runs = runs.iloc[np.argsort([order.get(_closure_of(r), 99) for _, r in runs.iterrows()],
+                                    kind="stable")]
+    data = []
+    for _, row in runs.iterrows():
+        f = needs.fields(rs, row, keys)
+        if f is not None:
+            if str(row.get("geometry.shape", "")) != "plane":  # grid nets: close the poles
+                f = dict(f, faces=style.cap_holes(f["faces"]))
+            data.append((row, f))
+    needs.check()
+    return rs, data
+
+
 def _binned(d, v, edges):
     idx = np.digitize(d, edges) - 1
     mid, med = [], []
@@ -161,19 +184,7 @@ def _binned(d, v, edges):
 
 def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
     needs = Needs(NAME, results_dir)
-    rs, runs = closure_runs(needs, "closure comparison with FEM fields")
-    keys = ("rest_points", "points", "faces", "contact")
-    data = []
-    order = {c: i for i, c in enumerate(style.CLOSURE_STYLE)}
-    runs = runs.iloc[np.argsort([order.get(_closure_of(r), 99) for _, r in runs.iterrows()],
-                                kind="stable")] if len(runs) else runs
-    for _, row in runs.iterrows():
-        f = needs.fields(rs, row, keys)
-        if f is not None:
-            if str(row.get("geometry.shape", "")) != "plane":  # grid nets: close the poles
-                f = dict(f, faces=style.cap_holes(f["faces"]))
-            data.append((row, f))
-    needs.check()
+    rs, data = closure_fields(needs)
 
     row0, f0 = data[0]
     X, faces, c = f0["rest_points"], f0["faces"], f0["contact"]
