@@ -23,11 +23,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from heatsim.conduction import heat_operator
 from heatsim.errors import MeshQualityWarning
+from heatsim.geometry.shapes import (
+    resolution_for_nodes,
+    superquadric_trimesh,
+    support_bottom,
+    top_node,
+)
+from heatsim.heat.operators import heat_operator
 from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.shapes import resolution_for_nodes, superquadric_trimesh, support_bottom, top_node
+from heatsim.model.parameters import ModelOptions, ModelParameters
 
 __all__ = ["run_bench", "fit_exponent", "DenseGaussHeatSolve", "main"]
 

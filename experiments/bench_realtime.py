@@ -31,15 +31,20 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
-from heatsim.active_region import ActiveRegion
 from heatsim.errors import MeshQualityWarning, StabilityError
-from heatsim.haptic import HapticSession
-from heatsim.heat_solves import make_heat_solve
-from heatsim.kernels import FusedStepper
-from heatsim.mesh import SurfaceMesh
+from heatsim.geometry.mesh import SurfaceMesh
+from heatsim.geometry.shapes import (
+    resolution_for_nodes,
+    superquadric_trimesh,
+    support_bottom,
+    top_node,
+)
+from heatsim.heat.solves import make_heat_solve
 from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.shapes import resolution_for_nodes, superquadric_trimesh, support_bottom, top_node
+from heatsim.model.parameters import ModelOptions, ModelParameters
+from heatsim.realtime.active_region import ActiveRegion
+from heatsim.realtime.fused import FusedStepper
+from heatsim.realtime.haptic import HapticSession
 
 __all__ = ["run_scaling_bench", "run_haptic_bench", "run_active_region_bench",
            "run_dense_gauss_bench",

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from experiments.errors import SceneError
 from experiments.scene import Scene
 from experiments.schema import AUTO
-from heatsim.errors import SceneError
 
 __all__ = [
     "resolution",
@@ -40,14 +40,14 @@ def resolution(scene: Scene) -> tuple[int, int]:
 
 
 def _superquadric(scene: Scene):
-    from heatsim.shapes import Superquadric
+    from heatsim.geometry.shapes import Superquadric
 
     return Superquadric(a=tuple(scene["geometry.a"]), eps=tuple(scene["geometry.eps"]))
 
 
 def build_mesh(scene: Scene):
     """The HCA surface net: GridMesh (Eq. 9/10) or SurfaceMesh (Eq. 11/12), MODEL_SPEC §7."""
-    from heatsim import shapes
+    from heatsim.geometry import shapes
 
     shape, kind = scene["geometry.shape"], scene["geometry.mesh"]
     n_u, n_v = resolution(scene)
@@ -73,7 +73,7 @@ def build_mesh(scene: Scene):
 
 def build_supports(scene: Scene, mesh) -> np.ndarray:
     """Support set B (Dirichlet and pinned): bottom rings, open border, or given nodes."""
-    from heatsim.shapes import support_bottom
+    from heatsim.geometry.shapes import support_bottom
 
     kind = scene["supports.kind"]
     if kind == "bottom":
@@ -90,7 +90,7 @@ def build_supports(scene: Scene, mesh) -> np.ndarray:
 
 def build_contact(scene: Scene, mesh) -> int:
     """Contact node c: top pole, plane centre, a given node, or the node nearest a point."""
-    from heatsim.shapes import centre_node, top_node
+    from heatsim.geometry.shapes import centre_node, top_node
 
     kind = scene["contact.kind"]
     if kind == "top":
@@ -124,7 +124,7 @@ def conductivity_field(scene: Scene, mesh):
 
 def build_parameters(scene: Scene, mesh):
     """heatsim.ModelParameters (SI) from the scene's material and model keys."""
-    from heatsim.parameters import ModelParameters
+    from heatsim.model.parameters import ModelParameters
 
     lumped = scene["model.mass"] == "lumped"
     params = ModelParameters(
@@ -158,7 +158,7 @@ def build_parameters(scene: Scene, mesh):
 
 def build_options(scene: Scene):
     """heatsim.ModelOptions from the scene's model switches (MODEL_SPEC §4 table)."""
-    from heatsim.parameters import ModelOptions
+    from heatsim.model.parameters import ModelOptions
 
     heat_options = {}
     if scene["geometry.mesh"] == "triangle":
@@ -188,7 +188,7 @@ def load_direction(scene: Scene) -> np.ndarray:
 
 def build_protocol(scene: Scene):
     """ForceRamp, StepHold or DisplacementControl from the scene's load keys."""
-    from heatsim import loads
+    from heatsim.model import protocols as loads
 
     d = load_direction(scene)
     rate, peak, hold = scene["load.rate"], scene["load.peak"], scene["load.hold"]
@@ -213,8 +213,8 @@ def build_model(scene: Scene, mesh=None):
 def fem_surface(scene: Scene, mesh):
     """The triangle net the FEM solid is built on (its first nodes are the HCA nodes for
     triangle nets); grid nets use the triangle net of the same shape and resolution."""
-    from heatsim import shapes
-    from heatsim.mesh import SurfaceMesh
+    from heatsim.geometry import shapes
+    from heatsim.geometry.mesh import SurfaceMesh
 
     if isinstance(mesh, SurfaceMesh):
         surf = mesh

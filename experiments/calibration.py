@@ -33,8 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from heatsim.errors import ParameterError, SceneError
-from heatsim.loads import Protocol, Segment, _unit
+from experiments.errors import SceneError
+from heatsim.errors import ParameterError
+from heatsim.model.protocols import Protocol, Segment, _unit
 
 __all__ = [
     "FreeParameter",
@@ -60,7 +61,7 @@ __all__ = [
 ]
 
 CALIBRATION_DIR = Path("results") / "calibration"
-#: heat options that only some heat solves accept (heatsim.heat_solves)
+#: heat options that only some heat solves accept (heatsim.heat.solves)
 _KIND_ONLY = ("sweeps", "method", "omega", "safety", "on_large_dt")
 
 
@@ -275,7 +276,6 @@ class CaseModel:
     once); ``closure`` may differ from the scene's (e.g. "M", the mass-spring baseline)."""
 
     def __init__(self, scene, closure: str | None = None, option_changes: dict | None = None):
-        import heatsim.mass_spring  # noqa: F401  (registers closure "M")
         from experiments.build import (
             build_contact,
             build_mesh,
@@ -313,14 +313,14 @@ class CaseModel:
 
         p = self.params.with_values(**values) if values else self.params
         if self.closure == "M":
-            from heatsim.mass_spring import mass_spring_model
+            from heatsim.model.mass_spring import mass_spring_model
 
             if "K_c" not in (values or {}) and p.K_c is None:
                 p = p.with_values(K_c=self.default_model().K_H)
             return mass_spring_model(self.mesh, self.supports, self.contact, p, self.options)
         heat = None
         if self._kind_options:
-            from heatsim.heat_solves import make_heat_solve
+            from heatsim.heat.solves import make_heat_solve
 
             aniso = ("isotropic" if self.options.anisotropy == "conservative"
                      and not isinstance(p.conductivity, np.ndarray) else self.options.anisotropy)

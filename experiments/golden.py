@@ -28,9 +28,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from experiments.errors import SceneError
 from experiments.scene import load_scene, read_toml
 from experiments.store import atomic_write_csv
-from heatsim.errors import SceneError
 
 __all__ = ["GOLDEN_DIR", "GoldenCase", "CheckReport", "load_cases", "quantities",
            "default_tolerance", "check_golden", "update_golden", "CURVE_FRACTIONS"]

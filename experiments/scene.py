@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from experiments.errors import SceneError
 from experiments.schema import AUTO, SCHEMA, unknown_key_message, validate_value
 from experiments.units import SEED_PRESET, unit_factor
-from heatsim.errors import SceneError
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from heatsim.errors import SceneError
+from experiments.errors import SceneError
 
 __all__ = ["Field", "SCHEMA", "SECTIONS", "validate_value", "unknown_key_message",
            "schema_markdown"]

@@ -60,7 +60,7 @@ def _fem_load(scene: Scene, d: np.ndarray):
 
 def run_reference(scene: Scene, kind: str, mesh, contact: int):
     """Solve one FEM reference ('linear' or 'svk'); returns (FEMResult, surface, u_ref (n,3))."""
-    from heatsim.mesh import SurfaceMesh
+    from heatsim.geometry.mesh import SurfaceMesh
     from reference_fem.loads import contact_patch
     from reference_fem.materials import Material
 
@@ -202,7 +202,7 @@ def simulate_scene(scene: Scene) -> RunResult:
 def _run_mass_spring(scene, model, mesh, supports, contact, protocol, t_cmp, outs, row,
                      caught):
     """The mass-spring baseline (heatsim closure M) on the same scene; (curve, u at t_cmp)."""
-    from heatsim.mass_spring import mass_spring_model
+    from heatsim.model.mass_spring import mass_spring_model
 
     t0 = time.perf_counter()
     try:

@@ -1,72 +1,81 @@
 """heatsim: the heat-conduction-analogy surface deformation model (Zhong et al., ICRA 2005).
 
-Public API (see README.md and docs/CONTRACT.md):
+Public API (README.md, docs/CONTRACT.md), by wing:
 
-- meshes and shapes: :class:`SurfaceMesh`, :class:`GridMesh`, :mod:`heatsim.shapes`
-- heat conduction (Eq. 1-3, 9-12): :func:`heat_operator`, :func:`make_heat_solve`
-- the model (Eq. 4-22, MODEL_SPEC §4-§5): :class:`HeatAnalogyModel`, :class:`ModelParameters`,
-  :class:`ModelOptions`, the closure registry :data:`CLOSURES` / :func:`register`
-- load protocols: :class:`ForceRamp`, :class:`StepHold`, :class:`DisplacementControl`
-- results: :class:`Trajectory`
-- real time: :class:`FusedStepper` (whole-step kernel), :class:`HapticSession` (probe in,
-  force out at 1 kHz), :class:`ActiveRegion` (simulate only where the load reaches)
-- errors and warnings: :mod:`heatsim.errors`
+- ``heatsim.geometry``: :class:`SurfaceMesh`, :class:`GridMesh`, the seed paper's shapes and
+  node selection
+- ``heatsim.heat``: heat operators (Eq. 1-3, 9-12) :func:`heat_operator`,
+  :func:`explicit_heat_bound`, and the solves :func:`make_heat_solve`
+- ``heatsim.dynamics``: source (Eq. 4-8), forces (Eq. 14-19), the closure registry
+  :data:`CLOSURES` / :func:`register`, integrators and guards (Eq. 20-22)
+- ``heatsim.model``: :class:`HeatAnalogyModel`, :class:`ModelParameters`, :class:`ModelOptions`,
+  the load protocols :class:`ForceRamp`, :class:`StepHold`, :class:`DisplacementControl`, and
+  :class:`Trajectory`
+- ``heatsim.realtime``: :class:`FusedStepper`, :class:`HapticSession`, :class:`ActiveRegion`
+- ``heatsim.errors``: the error and warning types (the base module, it imports nothing)
+
+The names are loaded on first use (PEP 562), so ``import heatsim.errors`` or
+``import heatsim.geometry`` does not load the model.
 """
 
-from heatsim import mass_spring as _mass_spring  # noqa: F401  (registers closure "M")
-from heatsim.active_region import ActiveRegion
-from heatsim.closures import CLOSURES, register
-from heatsim.conduction import explicit_heat_bound, heat_operator
-from heatsim.errors import (
-    DriftWarning,
-    HeatsimError,
-    MeshError,
-    MeshQualityWarning,
-    ParameterError,
-    PointLoadWarning,
-    SceneError,
-    SolverError,
-    StabilityError,
-    TimeStepError,
-)
-from heatsim.haptic import HapticInterface, HapticSession
-from heatsim.heat_solves import make_heat_solve
-from heatsim.kernels import FusedStepper
-from heatsim.loads import DisplacementControl, ForceRamp, StepHold
-from heatsim.mesh import GridMesh, SurfaceMesh
-from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.trajectory import Trajectory
+from __future__ import annotations
+
+import importlib
+import warnings
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "SurfaceMesh",
-    "GridMesh",
-    "heat_operator",
-    "explicit_heat_bound",
-    "make_heat_solve",
-    "CLOSURES",
-    "register",
-    "ModelParameters",
-    "ModelOptions",
-    "ForceRamp",
-    "StepHold",
-    "DisplacementControl",
-    "Trajectory",
-    "HeatAnalogyModel",
-    "FusedStepper",
-    "HapticSession",
-    "HapticInterface",
-    "ActiveRegion",
-    "HeatsimError",
-    "MeshError",
-    "ParameterError",
-    "TimeStepError",
-    "StabilityError",
-    "SolverError",
-    "SceneError",
-    "MeshQualityWarning",
-    "DriftWarning",
-    "PointLoadWarning",
-]
+#: public name -> module that defines it
+_EXPORTS = {
+    "SurfaceMesh": "heatsim.geometry.mesh",
+    "GridMesh": "heatsim.geometry.mesh",
+    "heat_operator": "heatsim.heat.operators",
+    "explicit_heat_bound": "heatsim.heat.operators",
+    "make_heat_solve": "heatsim.heat.solves",
+    "CLOSURES": "heatsim.dynamics.closures",
+    "register": "heatsim.dynamics.closures",
+    "ModelParameters": "heatsim.model.parameters",
+    "ModelOptions": "heatsim.model.parameters",
+    "ForceRamp": "heatsim.model.protocols",
+    "StepHold": "heatsim.model.protocols",
+    "DisplacementControl": "heatsim.model.protocols",
+    "Trajectory": "heatsim.model.trajectory",
+    "HeatAnalogyModel": "heatsim.model.model",
+    "FusedStepper": "heatsim.realtime.fused",
+    "HapticSession": "heatsim.realtime.haptic",
+    "HapticInterface": "heatsim.realtime.haptic",
+    "ActiveRegion": "heatsim.realtime.active_region",
+    "HeatsimError": "heatsim.errors",
+    "MeshError": "heatsim.errors",
+    "ParameterError": "heatsim.errors",
+    "TimeStepError": "heatsim.errors",
+    "StabilityError": "heatsim.errors",
+    "SolverError": "heatsim.errors",
+    "MeshQualityWarning": "heatsim.errors",
+    "DriftWarning": "heatsim.errors",
+}
+
+#: names that moved to the package that raises them; still importable from here, with a
+#: DeprecationWarning (the only place heatsim names another package, and only on request)
+_MOVED = {
+    "SceneError": "experiments.errors",
+    "PointLoadWarning": "reference_fem.errors",
+}
+
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    if name in _MOVED:
+        warnings.warn(f"heatsim.{name} moved to {_MOVED[name]}.{name}; import it from there",
+                      DeprecationWarning, stacklevel=2)
+        return getattr(importlib.import_module(_MOVED[name]), name)
+    raise AttributeError(f"module 'heatsim' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -1,8 +1,12 @@
-"""Exception and warning types of the toolkit.
+"""Exception and warning types of heatsim, and the base of every toolkit error.
 
 Every error message names the offending item (node, face or edge index, key, bound and
 value), so that a user can find it without a debugger. Library code raises; only the command
 line turns an error into one line and exit status 2.
+
+This module imports nothing, so importing an error type never loads a solver. The other
+packages own their errors as subclasses of these: ``reference_fem.errors`` (e.g.
+``PointLoadWarning``) and ``experiments.errors`` (``SceneError``).
 """
 
 from __future__ import annotations
@@ -14,10 +18,8 @@ __all__ = [
     "TimeStepError",
     "StabilityError",
     "SolverError",
-    "SceneError",
     "MeshQualityWarning",
     "DriftWarning",
-    "PointLoadWarning",
     "SnapThroughWarning",
 ]
 
@@ -59,11 +61,10 @@ class StabilityError(HeatsimError, RuntimeError):
 
 
 class SolverError(HeatsimError, RuntimeError):
-    """A solve could not go on (singular system, Newton failure); names the step and residual."""
+    """A solve could not go on (a singular system, a Newton failure); names the step and residual.
 
-
-class SceneError(ParameterError):
-    """A bad scene or sweep file; names the key, and the file and line when known."""
+    Shared by the heat solves and the FEM references (``reference_fem.errors`` re-exports it).
+    """
 
 
 class MeshQualityWarning(UserWarning):
@@ -76,7 +77,3 @@ class DriftWarning(UserWarning):
 
 class SnapThroughWarning(UserWarning):
     """The contact's thermal negative stiffness exceeds half the tether (MODEL_SPEC §4 A, §6)."""
-
-
-class PointLoadWarning(UserWarning):
-    """A nodal point load on a 3-D solid: singular, the loaded node's displacement diverges."""

@@ -10,6 +10,7 @@ and the studies.
 """
 
 from reference_fem.convergence import REFERENCE, reference_solid
+from reference_fem.errors import PointLoadWarning, SolverError
 from reference_fem.linear import linear_stiffness, rigid_body_modes, solve_constrained, solve_linear
 from reference_fem.loads import (
     BoundaryConditions,
@@ -70,4 +71,6 @@ __all__ = [
     "FEMResult",
     "REFERENCE",
     "reference_solid",
+    "SolverError",
+    "PointLoadWarning",
 ]

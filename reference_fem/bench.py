@@ -39,7 +39,7 @@ def _median_time(fn, repeats: int) -> float:
 
 
 def _case(level: int, n_layers: int, order: int, repeats: int) -> dict:
-    from heatsim.shapes import superquadric_trimesh, support_bottom, top_node
+    from heatsim.geometry.shapes import superquadric_trimesh, support_bottom, top_node
 
     s = superquadric_trimesh(level=level)
     solid = radial_solid(s, n_layers=n_layers)
@@ -95,7 +95,7 @@ def run_fem_bench(quick: bool) -> pd.DataFrame:
     df["seconds_svk_20_steps"] = np.nan
     df["newton_iterations_20_steps"] = np.nan
     if not quick:
-        from heatsim.shapes import superquadric_trimesh, support_bottom, top_node
+        from heatsim.geometry.shapes import superquadric_trimesh, support_bottom, top_node
 
         s = superquadric_trimesh(level=0)
         solid = radial_solid(s, n_layers=REFERENCE["n_layers"], grading=REFERENCE["grading"])

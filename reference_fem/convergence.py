@@ -133,7 +133,7 @@ def superquadric_study(
     contact_stiffness (N/m), top_displacement (m), rms_surface_displacement (m, control-area
     weighted), seconds, and the relative differences to the last (finest) row.
     """
-    from heatsim.shapes import superquadric_trimesh, support_bottom, top_node
+    from heatsim.geometry.shapes import superquadric_trimesh, support_bottom, top_node
 
     material = Material(5.0e3, 0.45) if material is None else material
 

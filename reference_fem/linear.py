@@ -15,7 +15,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from skfem.models.elasticity import lame_parameters, linear_elasticity
 
-from heatsim.errors import ParameterError, SolverError
+from reference_fem.errors import ParameterError, SolverError
 from reference_fem.loads import boundary_conditions, vector_basis
 from reference_fem.materials import ElasticityAssembler
 from reference_fem.result import FEMResult, readout

@@ -19,7 +19,7 @@ import numpy as np
 import skfem
 from skfem.helpers import dot
 
-from heatsim.errors import MeshError, ParameterError, PointLoadWarning
+from reference_fem.errors import MeshError, ParameterError, PointLoadWarning
 
 __all__ = [
     "ContactPatch",

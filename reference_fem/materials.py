@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from heatsim.errors import ParameterError
+from reference_fem.errors import ParameterError
 
 __all__ = [
     "Material",

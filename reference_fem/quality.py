@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from heatsim.errors import MeshError
+from reference_fem.errors import MeshError
 
 __all__ = [
     "signed_volumes",

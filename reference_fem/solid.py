@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import skfem
 
-from heatsim.errors import MeshError, ParameterError
+from reference_fem.errors import MeshError, ParameterError
 from reference_fem.quality import check_positive_volumes
 
 __all__ = ["SolidMesh", "to_skfem", "radial_solid", "extruded_plate", "solid_from_file"]
@@ -231,7 +231,7 @@ def solid_from_file(path) -> SolidMesh:
     """
     import meshio
 
-    from heatsim.mesh import SurfaceMesh
+    from heatsim.geometry.mesh import SurfaceMesh
 
     m = meshio.read(path)
     blocks = [c.data for c in m.cells if c.type == "tetra"]

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from heatsim.errors import ParameterError, SolverError
+from reference_fem.errors import ParameterError, SolverError
 from reference_fem.linear import AUTO_DIRECT_MAX_DOFS, CG_RTOL, direct_factor, rigid_body_modes
 from reference_fem.loads import boundary_conditions, vector_basis
 from reference_fem.materials import ElasticityAssembler

@@ -1,16 +1,16 @@
-"""Active region (heatsim.active_region) against the full model under a local load."""
+"""Active region (heatsim.realtime.active_region) against the full model under a local load."""
 
 import warnings
 
 import numpy as np
 import pytest
 
-from heatsim.active_region import ActiveRegion, ring_expand
 from heatsim.errors import MeshQualityWarning, ParameterError
-from heatsim.kernels import FusedStepper
+from heatsim.geometry.shapes import superquadric_trimesh, support_bottom, top_node
 from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.shapes import superquadric_trimesh, support_bottom, top_node
+from heatsim.model.parameters import ModelOptions, ModelParameters
+from heatsim.realtime.active_region import ActiveRegion, ring_expand
+from heatsim.realtime.fused import FusedStepper
 
 #: stated error bound for tol = 1e-4 (relative to the full model's max displacement / force)
 TOL = 1e-4

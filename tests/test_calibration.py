@@ -9,8 +9,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from experiments import calibration as C
+from experiments.errors import SceneError
 from experiments.scene import load_scene
-from heatsim.errors import ParameterError, SceneError
+from heatsim.errors import ParameterError
 
 DOWN = np.array([0.0, 0.0, -1.0])
 

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from heatsim.closures import CLOSURES, Closure, register
+from heatsim.dynamics.closures import CLOSURES, Closure, register
 from heatsim.errors import ParameterError
-from heatsim.loads import StepHold
+from heatsim.geometry.shapes import centre_node, plane_trimesh
 from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.shapes import centre_node, plane_trimesh
+from heatsim.model.parameters import ModelOptions, ModelParameters
+from heatsim.model.protocols import StepHold
 
 PARAMS = ModelParameters(mass=1e-3, damping=0.5, conductivity=0.4)
 
@@ -134,7 +134,7 @@ def test_W_source_is_power():
 
 def test_T_under_displacement_control_matches_force_control():
     """T driven by the contact displacement u gives the same field as the force K_H u."""
-    from heatsim.loads import DisplacementControl
+    from heatsim.model.protocols import DisplacementControl
 
     mesh, sup, c = plane()
     mdl = HeatAnalogyModel(mesh, sup, c, PARAMS, ModelOptions(closure="T"))

@@ -9,16 +9,16 @@ import pytest
 import scipy.sparse as sp
 from numpy.testing import assert_allclose
 
-from heatsim import shapes
-from heatsim.conduction import (
+from heatsim.errors import MeshError, MeshQualityWarning, ParameterError
+from heatsim.geometry import shapes
+from heatsim.geometry.mesh import GridMesh, SurfaceMesh
+from heatsim.heat.operators import (
     OperatorAssembler,
     dirichlet_partition,
     explicit_heat_bound,
     heat_operator,
 )
-from heatsim.errors import MeshError, MeshQualityWarning, ParameterError
-from heatsim.heat_solves import make_heat_solve
-from heatsim.mesh import GridMesh, SurfaceMesh
+from heatsim.heat.solves import make_heat_solve
 
 
 def _rate(h, err):

@@ -54,10 +54,10 @@ def test_check_passes_on_the_unchanged_model(gdir):
 
 
 def test_check_fails_on_a_perturbed_model(gdir, monkeypatch):
-    import heatsim.model
+    import heatsim.model.model
 
-    orig = heatsim.model.punch_stiffness
-    monkeypatch.setattr(heatsim.model, "punch_stiffness", lambda *a: 1.001 * orig(*a))
+    orig = heatsim.model.model.punch_stiffness
+    monkeypatch.setattr(heatsim.model.model, "punch_stiffness", lambda *a: 1.001 * orig(*a))
     rep = check_golden(gdir)
     assert not rep.passed
     worst = max(rep.deviations, key=lambda d: d.ratio)

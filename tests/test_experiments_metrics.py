@@ -42,7 +42,7 @@ def test_stiffness_ratio_and_nonlinearity_index():
 
 def test_closest_point_interpolation_reproduces_a_linear_field():
     rng = np.random.default_rng(1)
-    from heatsim.shapes import Superquadric, superquadric_grid, superquadric_trimesh
+    from heatsim.geometry.shapes import Superquadric, superquadric_grid, superquadric_trimesh
 
     sq = Superquadric()
     tri = superquadric_trimesh(sq, n_u=16, n_v=16)

@@ -6,10 +6,11 @@ import math
 
 import pytest
 
+from experiments.errors import SceneError
 from experiments.scene import load_scene
 from experiments.schema import SCHEMA, schema_markdown
 from experiments.units import KGF
-from heatsim.errors import ParameterError, SceneError
+from heatsim.errors import ParameterError
 
 
 def _err(data) -> str:

@@ -18,9 +18,9 @@ import pandas as pd
 import pytest
 
 from experiments.driver import run_sweep, summary_table
+from experiments.errors import SceneError
 from experiments.runner import RunResult
 from experiments.sweep import expand_axis, expand_grid, load_sweep
-from heatsim.errors import SceneError
 
 BASE = """
 name = "base"

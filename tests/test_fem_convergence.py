@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from heatsim.shapes import superquadric_trimesh
+from heatsim.geometry.shapes import superquadric_trimesh
 from reference_fem.convergence import (
     REFERENCE,
     manufactured_errors,

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from heatsim.errors import ParameterError, PointLoadWarning
-from heatsim.shapes import plane_trimesh, superquadric_trimesh, support_bottom, top_node
+from heatsim.errors import ParameterError
+from heatsim.geometry.shapes import plane_trimesh, superquadric_trimesh, support_bottom, top_node
 from reference_fem import (
     DisplacementLoad,
     ForceLoad,
@@ -22,6 +22,7 @@ from reference_fem import (
     solve_linear,
     vector_basis,
 )
+from reference_fem.errors import PointLoadWarning
 
 MAT = Material(E=5.0e3, nu=0.45)
 

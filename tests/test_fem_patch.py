@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose
 from skfem.helpers import dot, mul
 
 from heatsim.errors import ParameterError, SolverError
-from heatsim.shapes import sphere_trimesh, superquadric_trimesh
+from heatsim.geometry.shapes import sphere_trimesh, superquadric_trimesh
 from reference_fem import (
     BoundaryConditions,
     ElasticityAssembler,

@@ -9,7 +9,7 @@ import skfem
 from numpy.testing import assert_allclose, assert_array_equal
 
 from heatsim.errors import MeshError, ParameterError
-from heatsim.shapes import plane_trimesh, sphere_trimesh, superquadric_trimesh
+from heatsim.geometry.shapes import plane_trimesh, sphere_trimesh, superquadric_trimesh
 from reference_fem import (
     extruded_plate,
     quality_report,

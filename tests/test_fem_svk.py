@@ -7,7 +7,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from heatsim.errors import ParameterError, SolverError
-from heatsim.shapes import superquadric_trimesh, support_bottom, top_node
+from heatsim.geometry.shapes import superquadric_trimesh, support_bottom, top_node
 from reference_fem import (
     DisplacementLoad,
     ElasticityAssembler,
@@ -147,7 +147,7 @@ def test_limit_load_factor_extrapolation():
 
 
 def test_svk_plate_clamped_border():
-    from heatsim.shapes import plane_trimesh
+    from heatsim.geometry.shapes import plane_trimesh
     from reference_fem import extruded_plate
 
     plane = plane_trimesh(8, 8, size=(0.1, 0.1))

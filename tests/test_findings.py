@@ -5,14 +5,14 @@ import pytest
 import scipy.sparse as sp
 from numpy.testing import assert_allclose
 
+from heatsim.dynamics.forces import signed_incidence, thermal_forces
+from heatsim.dynamics.integrate import forward_euler_step
 from heatsim.errors import DriftWarning
-from heatsim.forces import signed_incidence, thermal_forces
-from heatsim.heat_solves import make_heat_solve
-from heatsim.integrate import forward_euler_step
-from heatsim.loads import ForceRamp, StepHold
+from heatsim.geometry.shapes import centre_node, plane_trimesh
+from heatsim.heat.solves import make_heat_solve
 from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.shapes import centre_node, plane_trimesh
+from heatsim.model.parameters import ModelOptions, ModelParameters
+from heatsim.model.protocols import ForceRamp, StepHold
 
 PARAMS = ModelParameters(mass=1e-3, damping=0.5, conductivity=0.4)
 

@@ -5,7 +5,7 @@ import pytest
 import scipy.sparse as sp
 from numpy.testing import assert_allclose
 
-from heatsim.forces import (
+from heatsim.dynamics.forces import (
     ThermalForceKernel,
     clamp_coefficients,
     edge_conductivity,
@@ -16,7 +16,7 @@ from heatsim.forces import (
     thermal_forces,
     thermal_stiffness,
 )
-from heatsim.shapes import plane_trimesh, superquadric_trimesh
+from heatsim.geometry.shapes import plane_trimesh, superquadric_trimesh
 
 
 def _edge_incidence(edges, n):

@@ -1,4 +1,4 @@
-"""HapticSession: probe in, force out (heatsim.haptic). Never timed: only counts are checked."""
+"""HapticSession: probe in, force out (heatsim.realtime.haptic). Never timed: only counts are checked."""
 
 import warnings
 
@@ -7,10 +7,10 @@ import pytest
 from numpy.testing import assert_allclose
 
 from heatsim.errors import MeshQualityWarning, ParameterError
-from heatsim.haptic import HapticInterface, HapticSession
+from heatsim.geometry.shapes import superquadric_trimesh, support_bottom, top_node
 from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.shapes import superquadric_trimesh, support_bottom, top_node
+from heatsim.model.parameters import ModelOptions, ModelParameters
+from heatsim.realtime.haptic import HapticInterface, HapticSession
 
 pytestmark = pytest.mark.filterwarnings("ignore::heatsim.errors.MeshQualityWarning")
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from heatsim import shapes
 from heatsim.errors import ParameterError, TimeStepError
-from heatsim.heat_solves import make_heat_solve
+from heatsim.geometry import shapes
+from heatsim.heat.solves import make_heat_solve
 
 K_COND, CAP, T0 = 0.4, 2.0, 0.25
 
@@ -226,7 +226,7 @@ def test_implicit_factorisation_cached_per_geometry_and_dt(plane):
 
 def test_implicit_is_backward_euler(plane):
     """(C/dt + K) (T^{n+1} - T0) = C (T^n - T0)/dt + Q on free nodes."""
-    from heatsim.conduction import heat_operator
+    from heatsim.heat.operators import heat_operator
     t, q, _ = plane
     s = _solve("implicit", t)
     s.reset(T0 + np.random.default_rng(3).uniform(0, 1, t.n_nodes))

@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from heatsim.errors import ParameterError, StabilityError, TimeStepError
-from heatsim.integrate import (
+from heatsim.dynamics.integrate import (
     DriftDetector,
     StabilityGuard,
     check_time_step,
@@ -16,10 +15,11 @@ from heatsim.integrate import (
     stable_time_step,
     symplectic_euler_step,
 )
-from heatsim.loads import StepHold
+from heatsim.errors import ParameterError, StabilityError, TimeStepError
+from heatsim.geometry.shapes import centre_node, plane_trimesh
 from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.shapes import centre_node, plane_trimesh
+from heatsim.model.parameters import ModelOptions, ModelParameters
+from heatsim.model.protocols import StepHold
 
 
 def test_worked_example_seed_units():
@@ -197,7 +197,7 @@ def test_explicit_stepping_bounded_over_1e5_steps():
 
 def test_guard_inverted_face_numba_and_numpy(monkeypatch):
     """§6: a face whose normal turns against its rest normal trips the guard (both paths)."""
-    import heatsim.integrate as integ
+    import heatsim.dynamics.integrate as integ
 
     mesh = plane_trimesh(n_x=5, n_y=5, size=(0.1, 0.1))
     P = mesh.points.copy()

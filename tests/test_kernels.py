@@ -1,4 +1,4 @@
-"""The fused whole-step kernel (heatsim.kernels) against HeatAnalogyModel.step, both backends.
+"""The fused whole-step kernel (heatsim.realtime.fused) against HeatAnalogyModel.step, both backends.
 
 Each case runs the same steps through ``model.step`` (the reference) and through
 ``FusedStepper`` (numba and numpy twins) and requires the displacements, velocities and
@@ -12,10 +12,10 @@ import pytest
 from numpy.testing import assert_allclose
 
 from heatsim.errors import MeshQualityWarning, ParameterError
-from heatsim.kernels import FusedStepper, inverted_face
+from heatsim.geometry.shapes import plane_grid, superquadric_trimesh, support_bottom, top_node
 from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.shapes import plane_grid, superquadric_trimesh, support_bottom, top_node
+from heatsim.model.parameters import ModelOptions, ModelParameters
+from heatsim.realtime.fused import FusedStepper, inverted_face
 
 RTOL = 1e-12
 F = np.array([0.0, 0.0, -2e-3])
@@ -36,7 +36,7 @@ def _pair(mesh, sup, c, params=None, **opts):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MeshQualityWarning)
         # the reference steps with the model's numpy backend: model.step stays independent of
-        # heatsim.kernels even if the model dispatches its numba backend to FusedStepper
+        # heatsim.realtime.fused even if the model dispatches its numba backend to FusedStepper
         ref = HeatAnalogyModel(mesh, sup, c, params, ModelOptions(backend="numpy", **opts))
         new = HeatAnalogyModel(mesh, sup, c, params, ModelOptions(**opts))
     return ref, new

@@ -1,4 +1,4 @@
-"""The mass-spring baseline, closure "M" (heatsim.mass_spring)."""
+"""The mass-spring baseline, closure "M" (heatsim.dynamics.closures.mass_spring)."""
 
 import warnings
 
@@ -6,11 +6,13 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from heatsim.closures import CLOSURES
-from heatsim.loads import StepHold
-from heatsim.mass_spring import MassSpring, NullHeatSolve, mass_spring_model
-from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.shapes import superquadric_trimesh, support_bottom, top_node
+from heatsim.dynamics.closures import CLOSURES
+from heatsim.dynamics.closures.mass_spring import MassSpring
+from heatsim.geometry.shapes import superquadric_trimesh, support_bottom, top_node
+from heatsim.heat.null import NullHeatSolve
+from heatsim.model.mass_spring import mass_spring_model
+from heatsim.model.parameters import ModelOptions, ModelParameters
+from heatsim.model.protocols import StepHold
 
 
 @pytest.fixture(scope="module")

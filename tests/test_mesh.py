@@ -5,8 +5,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from heatsim.errors import MeshError
-from heatsim.mesh import GridMesh, SurfaceMesh
-from heatsim.shapes import (
+from heatsim.geometry.mesh import GridMesh, SurfaceMesh
+from heatsim.geometry.shapes import (
     plane_grid,
     plane_trimesh,
     sphere_trimesh,

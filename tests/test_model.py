@@ -6,10 +6,10 @@ import pytest
 from numpy.testing import assert_allclose
 
 from heatsim.errors import ParameterError
-from heatsim.loads import DisplacementControl, ForceRamp, StepHold
+from heatsim.geometry.shapes import centre_node, plane_grid, plane_trimesh
 from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import OPTION_TABLE, ModelOptions, ModelParameters
-from heatsim.shapes import centre_node, plane_grid, plane_trimesh
+from heatsim.model.parameters import OPTION_TABLE, ModelOptions, ModelParameters
+from heatsim.model.protocols import DisplacementControl, ForceRamp, StepHold
 
 PARAMS = ModelParameters(mass=1e-3, damping=0.5, conductivity=0.4)
 

@@ -41,7 +41,7 @@ def test_a_scene_without_references_never_imports_the_fem():
 
 def test_trajectory_stores_only_the_requested_outputs():
     from heatsim import HeatAnalogyModel, ModelOptions, ModelParameters, StepHold
-    from heatsim.shapes import superquadric_trimesh, support_bottom, top_node
+    from heatsim.geometry.shapes import superquadric_trimesh, support_bottom, top_node
 
     mesh = superquadric_trimesh(n_u=10, n_v=8)
     model = HeatAnalogyModel(
@@ -58,7 +58,7 @@ def test_trajectory_stores_only_the_requested_outputs():
 
 
 def test_mesh_geometry_is_computed_once():
-    from heatsim.shapes import superquadric_trimesh
+    from heatsim.geometry.shapes import superquadric_trimesh
 
     mesh = superquadric_trimesh()
     assert mesh.edges is mesh.edges

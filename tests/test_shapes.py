@@ -5,7 +5,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from heatsim.errors import ParameterError
-from heatsim.shapes import (
+from heatsim.geometry.shapes import (
     Superquadric,
     centre_node,
     plane_grid,

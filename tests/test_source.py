@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from heatsim.dynamics.source import contact_area, punch_stiffness, signed_source, source_magnitude
 from heatsim.errors import ParameterError
+from heatsim.geometry.shapes import centre_node, plane_trimesh
 from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.shapes import centre_node, plane_trimesh
-from heatsim.source import contact_area, punch_stiffness, signed_source, source_magnitude
+from heatsim.model.parameters import ModelOptions, ModelParameters
 
 
 def test_punch_stiffness():

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from heatsim.parameters import ModelParameters
-from heatsim.shapes import centre_node, plane_trimesh
+from heatsim.geometry.shapes import centre_node, plane_trimesh
+from heatsim.model.parameters import ModelParameters
 
 #: A small, quickly settling parameter set (SI): m / gamma = 2 ms.
 PARAMS = ModelParameters(mass=1e-3, damping=0.5, conductivity=0.4)

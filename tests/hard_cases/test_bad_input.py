@@ -17,9 +17,10 @@ import numpy as np
 import pytest
 
 from experiments.cli import main
+from experiments.errors import SceneError
 from experiments.scene import load_scene
-from heatsim.errors import HeatsimError, MeshError, ParameterError, SceneError
-from heatsim.parameters import ModelOptions, ModelParameters
+from heatsim.errors import HeatsimError, MeshError, ParameterError
+from heatsim.model.parameters import ModelOptions, ModelParameters
 
 from .conftest import TINY_SCENE
 
@@ -158,8 +159,8 @@ def test_python_api_model_options_name_key_and_value(kwargs, match):
 
 
 def test_python_api_nan_point_is_a_mesh_error_naming_the_node():
-    from heatsim.mesh import SurfaceMesh
-    from heatsim.shapes import plane_trimesh
+    from heatsim.geometry.mesh import SurfaceMesh
+    from heatsim.geometry.shapes import plane_trimesh
 
     m = plane_trimesh(4, 4)
     P = m.points.copy()

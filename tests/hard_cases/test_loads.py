@@ -17,9 +17,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from heatsim.errors import DriftWarning, StabilityError
-from heatsim.loads import DisplacementControl, ForceRamp, StepHold
 from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import ModelOptions
+from heatsim.model.parameters import ModelOptions
+from heatsim.model.protocols import DisplacementControl, ForceRamp, StepHold
 from reference_fem import Material, svk_uniaxial_lateral_stretch, svk_uniaxial_stress
 
 from .conftest import PARAMS

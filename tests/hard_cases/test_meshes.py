@@ -16,14 +16,14 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from heatsim import shapes
-from heatsim.conduction import explicit_heat_bound
 from heatsim.errors import MeshError, MeshQualityWarning, ParameterError
-from heatsim.heat_solves import make_heat_solve
-from heatsim.loads import StepHold
-from heatsim.mesh import GridMesh, SurfaceMesh
+from heatsim.geometry import shapes
+from heatsim.geometry.mesh import GridMesh, SurfaceMesh
+from heatsim.heat.operators import explicit_heat_bound
+from heatsim.heat.solves import make_heat_solve
 from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import ModelOptions
+from heatsim.model.parameters import ModelOptions
+from heatsim.model.protocols import StepHold
 
 from .conftest import PARAMS
 

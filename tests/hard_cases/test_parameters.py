@@ -17,9 +17,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from heatsim.errors import ParameterError, StabilityError, TimeStepError
-from heatsim.loads import StepHold
 from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import ModelOptions
+from heatsim.model.parameters import ModelOptions
+from heatsim.model.protocols import StepHold
 
 from .conftest import PARAMS
 

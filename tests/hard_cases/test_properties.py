@@ -16,11 +16,11 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from heatsim.errors import HeatsimError, MeshError
-from heatsim.loads import StepHold
-from heatsim.mesh import SurfaceMesh
+from heatsim.geometry.mesh import SurfaceMesh
+from heatsim.geometry.shapes import Superquadric, superquadric_trimesh, support_bottom, top_node
 from heatsim.model import HeatAnalogyModel
-from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.shapes import Superquadric, superquadric_trimesh, support_bottom, top_node
+from heatsim.model.parameters import ModelOptions, ModelParameters
+from heatsim.model.protocols import StepHold
 
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])

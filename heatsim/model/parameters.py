@@ -225,7 +225,7 @@ class ModelOptions:
     heat_options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self):
-        from heatsim.closures import CLOSURES  # closures register themselves (plug-ins)
+        from heatsim.dynamics.closures import CLOSURES  # closures register themselves (plug-ins)
 
         for key, (allowed, section, _) in OPTION_TABLE.items():
             v = getattr(self, key)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from heatsim.errors import MeshError, ParameterError
-from heatsim.mesh import GridMesh, SurfaceMesh
+from heatsim.geometry.mesh import GridMesh, SurfaceMesh
 
 __all__ = [
     "Superquadric",

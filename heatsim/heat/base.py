@@ -1,8 +1,8 @@
 """Common state of the heat solves (MODEL_SPEC §4 switch "heat", §5): the fixed-pattern
 operator on the current or rest geometry, its refresh rule, the Dirichlet split (Eq. 3) and
-the free-node block ``K_II`` for factorisation (see ``heatsim.heat_solves``).
+the free-node block ``K_II`` for factorisation (see ``heatsim.heat.solves``).
 
-Note: ``heatsim.kernels.FusedStepper`` reads these private attributes directly (a de-facto
+Note: ``heatsim.realtime.fused.FusedStepper`` reads these private attributes directly (a de-facto
 seam): ``_K`` (CSR, fixed pattern), ``_asm.diag_slot``, ``_free_f``, ``_area``, ``_C``,
 ``_theta``, ``_version``, ``_P_ref``, ``_lbar``, ``_update_geometry``, and the options
 ``safety``, ``on_large_dt``, ``refresh_tol``, ``geometry``, ``T0``. Keep them stable.
@@ -17,11 +17,11 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from heatsim import heat_kernels
-from heatsim.conduction import OperatorAssembler
-from heatsim.dirichlet import dirichlet_partition
+from heatsim._compiled import heat as heat_kernels
 from heatsim.errors import ParameterError
-from heatsim.heat_inputs import check_areas, check_capacity
+from heatsim.heat.dirichlet import dirichlet_partition
+from heatsim.heat.inputs import check_areas, check_capacity
+from heatsim.heat.operators import OperatorAssembler
 
 __all__ = ["HeatSolve", "DEFAULT_SAFETY", "DEFAULT_REFRESH_TOL"]
 
@@ -47,7 +47,7 @@ class HeatSolve(ABC):
     weights : "cotan" | "clamped"
     refresh_tol : re-assembly threshold as a fraction of the mean edge length
     backend : "numba" (compiled kernels, default) | "numpy" (reference paths)
-    grid_form : "printed" (Eq. 9/10, default) | "midpoint" (grid nets; see heatsim.conduction)
+    grid_form : "printed" (Eq. 9/10, default) | "midpoint" (grid nets; see heatsim.heat.operators)
     """
 
     kind = "base"

@@ -2,7 +2,7 @@
 (Eq. 3, 9-12; MODEL_SPEC §4 switch "heat", §5, §8 item 5).
 
 All four work on ``theta = T - T0`` on the free nodes I of the semi-discrete system
-``C dT/dt = -K T + Q`` (``heatsim.conduction``). Because ``K 1 = 0`` for the isotropic and
+``C dT/dt = -K T + Q`` (``heatsim.heat.operators``). Because ``K 1 = 0`` for the isotropic and
 conservative forms, and the literal form (Eq. 10/12) requires ``T0 = 0``, the Dirichlet nodes
 B (Eq. 3) simply hold ``theta = 0`` and drop out: ``C_I dtheta_I/dt = -K_II theta_I + Q_I``.
 
@@ -24,10 +24,10 @@ import math
 import numpy as np
 import scipy.sparse as sp
 
-from heatsim import heat_kernels
+from heatsim._compiled import heat as heat_kernels
 from heatsim.errors import ParameterError, TimeStepError
-from heatsim.heat_solve_base import DEFAULT_REFRESH_TOL, DEFAULT_SAFETY, HeatSolve
-from heatsim.relaxation import (
+from heatsim.heat.base import DEFAULT_REFRESH_TOL, DEFAULT_SAFETY, HeatSolve
+from heatsim.heat.relaxation import (
     RELAXATION_METHODS,
     jacobi_sweeps,
     sor_sweeps_numba,

@@ -1,7 +1,7 @@
 """HeatAnalogyModel: the heat-conduction-analogy deformation model (Eq. 4-22, MODEL_SPEC §2-§5).
 
 One step (MODEL_SPEC §2 "literal loop"): set q_c from the force (Eq. 4-8), advance the heat
-field (Eq. 9-12, `heatsim.heat_solves`), compute the net internal force g by the closure
+field (Eq. 9-12, `heatsim.heat.solves`), compute the net internal force g by the closure
 (Eq. 17-19 plus §4), update by Eq. 22 (or symplectic Euler) with the supports pinned, check
 the runtime guards (§5). `simulate(protocol)` runs a load protocol and returns a `Trajectory`.
 """
@@ -14,11 +14,9 @@ import warnings
 
 import numpy as np
 
-import heatsim.mass_spring  # noqa: F401  (registers closure "M", the mass-spring baseline)
-from heatsim.closures import CLOSURES, make_closure
-from heatsim.errors import DriftWarning, ParameterError, SnapThroughWarning, StabilityError
-from heatsim.forces import ThermalForceKernel
-from heatsim.integrate import (
+from heatsim.dynamics.closures import CLOSURES, make_closure
+from heatsim.dynamics.forces import ThermalForceKernel
+from heatsim.dynamics.integrate import (
     DriftDetector,
     StabilityGuard,
     check_time_step,
@@ -26,15 +24,16 @@ from heatsim.integrate import (
     fused_step,
     stable_time_step,
 )
-from heatsim.parameters import ModelOptions, ModelParameters
-from heatsim.source import (
+from heatsim.dynamics.source import (
     contact_area,
     is_compressive,
     punch_stiffness,
     signed_source,
     source_magnitude,
 )
-from heatsim.trajectory import Trajectory
+from heatsim.errors import DriftWarning, ParameterError, SnapThroughWarning, StabilityError
+from heatsim.model.parameters import ModelOptions, ModelParameters
+from heatsim.model.trajectory import Trajectory
 
 __all__ = ["HeatAnalogyModel"]
 
@@ -71,7 +70,7 @@ class HeatAnalogyModel:
     contact : the loaded node c (not in B, §6)
     params : ModelParameters; options : ModelOptions
     heat_solve : optional object with the HeatSolve protocol (reset, advance(P, q, dt), T,
-        stats, explicit_bound); None builds one with `heatsim.heat_solves.make_heat_solve`.
+        stats, explicit_bound); None builds one with `heatsim.heat.solves.make_heat_solve`.
 
     Attributes
     ----------
@@ -155,7 +154,7 @@ class HeatAnalogyModel:
         # heat solve
         self.heat_kind = o.heat_kind
         if heat_solve is None and not getattr(closure_cls, "uses_heat", True):
-            from heatsim.mass_spring import NullHeatSolve  # closure without heat (e.g. "M")
+            from heatsim.heat.null import NullHeatSolve  # closure without heat (e.g. "M")
             heat_solve = NullHeatSolve(n, p.T0)
         self.heat = heat_solve if heat_solve is not None else self._make_heat(self.heat_kind)
         self._probe_heat = None
@@ -172,8 +171,8 @@ class HeatAnalogyModel:
         self._q_key, self._q_val = None, 0.0
         self._q = np.zeros(n)
         self._acc = np.empty((n, 3))
-        # fused whole-step kernel (heatsim.kernels) for the configurations it covers
-        from heatsim.kernels import FusedStepper
+        # fused whole-step kernel (heatsim.realtime.fused) for the configurations it covers
+        from heatsim.realtime.fused import FusedStepper
         self._fused = (FusedStepper(self) if o.backend == "numba"
                        and not FusedStepper.unsupported(self) else None)
         self.reset()
@@ -186,7 +185,7 @@ class HeatAnalogyModel:
         return self.options.anisotropy
 
     def _make_heat(self, kind, geometry=None):
-        from heatsim import heat_solves
+        from heatsim.heat import solves as heat_solves
         p = self.params
         opts = dict(self.options.heat_options)
         if kind != self.heat_kind:  # the probe solve of the dt bound: common options only

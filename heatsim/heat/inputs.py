@@ -1,6 +1,6 @@
 """Validation of the heat inputs: conductivity (Eq. 1, MODEL_SPEC §6), capacity, areas.
 
-Shared by ``heatsim.conduction`` and ``heatsim.heat_solves``; each check raises the error of
+Shared by ``heatsim.heat.operators`` and ``heatsim.heat.solves``; each check raises the error of
 ``heatsim.errors`` that names the node and the value.
 """
 

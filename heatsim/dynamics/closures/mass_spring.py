@@ -14,10 +14,10 @@ tether of closure A, switched on only when ``ModelParameters.K_c`` is given expl
 tether, a pure mass-spring model). No heat source: ``source`` returns 0 and the closure declares
 ``uses_heat = False``.
 
-Because it is a closure in ``heatsim.closures.CLOSURES``, the baseline runs through the same
+Because it is a closure in ``heatsim.dynamics.closures.CLOSURES``, the baseline runs through the same
 ``HeatAnalogyModel`` with the same supports (pinned), load protocols (force control at the
 contact), integrators and automatic time step (§5, K_i = kappa_i + 2 sum_j k_s). The heat solve
-is irrelevant to it: :func:`mass_spring_model` passes a :class:`NullHeatSolve` (constant T0, no
+is irrelevant to it: `heatsim.model.mass_spring.mass_spring_model` passes a `heatsim.heat.null.NullHeatSolve` (constant T0, no
 work), so a step costs only the spring forces and the update.
 """
 
@@ -25,17 +25,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from heatsim.closures import Closure, register
-from heatsim.forces import signed_incidence, spring_forces
+from heatsim.dynamics.closures.base import Closure, register
+from heatsim.dynamics.forces import signed_incidence, spring_forces, spring_stiffness_of
 
-__all__ = ["MassSpring", "NullHeatSolve", "mass_spring_model", "spring_stiffness_of"]
-
-
-def spring_stiffness_of(params) -> float:
-    """Edge spring k_s (N/m): ``params.spring_stiffness``, or E * h when None (§4 E)."""
-    if params.spring_stiffness is not None:
-        return float(params.spring_stiffness)
-    return float(params.young * params.thickness)
+__all__ = ["MassSpring"]
 
 
 @register("M")
@@ -82,40 +75,3 @@ class MassSpring(Closure):
         if self.tether:
             K += self.model.kappa
         return K
-
-
-class NullHeatSolve:
-    """A heat solve that does nothing: T = T0 everywhere (the HeatSolve protocol of
-    docs/CONTRACT.md), for closures that declare ``uses_heat = False``."""
-
-    def __init__(self, n: int, T0: float = 0.0):
-        self.n = int(n)
-        self.T0 = float(T0)
-        self.T = np.full(self.n, self.T0)
-        self.stats = {"steps": 0}
-
-    def reset(self, T=None):
-        self.T = np.full(self.n, self.T0) if T is None else np.array(T, dtype=float)
-        self.stats = {"steps": 0}
-
-    def advance(self, P, q, dt):
-        self.stats["steps"] += 1
-        return self.T
-
-    def explicit_bound(self, P) -> float:
-        return float("inf")
-
-
-def mass_spring_model(mesh, supports, contact, params=None, options=None):
-    """A ``HeatAnalogyModel`` with closure "M" and the no-op heat solve (the baseline).
-
-    ``options`` may carry any closure; it is replaced by "M" (integrator, dt, tolerances kept).
-    """
-    from heatsim.model import HeatAnalogyModel
-    from heatsim.parameters import ModelOptions, ModelParameters
-
-    params = params if params is not None else ModelParameters()
-    options = (options if options is not None else ModelOptions()).with_values(
-        closure="M", saturation=False, heat="steady")
-    return HeatAnalogyModel(mesh, supports, contact, params, options,
-                            heat_solve=NullHeatSolve(mesh.n_nodes, params.T0))

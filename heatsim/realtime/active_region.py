@@ -22,7 +22,7 @@ rule bounds:
 The steady heat solve is not supported: its point-source field is global (the logarithmic
 Green's function of §4 T), so there is no local region to keep.
 
-Stepping goes through `heatsim.kernels.FusedStepper.set_region` (closures L and A, heat
+Stepping goes through `heatsim.realtime.fused.FusedStepper.set_region` (closures L and A, heat
 relaxation / explicit); the state lives in the model's own arrays, so the model's positions,
 temperature and reaction read as for a full run.
 """
@@ -34,7 +34,7 @@ import math
 import numpy as np
 
 from heatsim.errors import ParameterError
-from heatsim.kernels import FusedStepper
+from heatsim.realtime.fused import FusedStepper
 
 __all__ = ["ActiveRegion", "ring_expand"]
 

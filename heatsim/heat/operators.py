@@ -46,10 +46,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from heatsim import heat_kernels
-from heatsim.dirichlet import DirichletPartition, dirichlet_partition
+from heatsim._compiled import heat as heat_kernels
 from heatsim.errors import MeshQualityWarning, ParameterError
-from heatsim.heat_inputs import (
+from heatsim.heat.dirichlet import DirichletPartition, dirichlet_partition
+from heatsim.heat.inputs import (
     ANISOTROPY_FORMS,
     BACKENDS,
     GRID_FORMS,
@@ -116,7 +116,7 @@ class OperatorAssembler:
     weights : "cotan" (signed cotangent weights) | "clamped" (``max(w, 0)``, triangle nets)
     grid_form : "printed" (Eq. 9/10 exactly, default) | "midpoint" (consistent on curved grid
         nets, see the module docstring); ignored on triangle nets
-    backend : "numba" (fused one-pass kernels of ``heatsim.heat_kernels``, default) | "numpy"
+    backend : "numba" (fused one-pass kernels of ``heatsim._compiled.heat``, default) | "numpy"
         (the mesh's own ``edge_weights``/``control_areas``/``spacings`` and ``np.bincount``;
         the reference the kernels are tested against)
 

@@ -34,6 +34,7 @@ __all__ = [
     "clamp_coefficients",
     "signed_incidence",
     "spring_forces",
+    "spring_stiffness_of",
     "ThermalForceKernel",
     "BACKENDS",
 ]
@@ -298,3 +299,10 @@ class ThermalForceKernel:
         else:
             K = thermal_stiffness(self.coefficients(T, P, weights), self.incidence)
         return K if kappa is None else K + kappa
+
+
+def spring_stiffness_of(params) -> float:
+    """Edge spring k_s (N/m): ``params.spring_stiffness``, or E * h when None (§4 E)."""
+    if params.spring_stiffness is not None:
+        return float(params.spring_stiffness)
+    return float(params.young * params.thickness)

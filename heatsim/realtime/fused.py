@@ -28,8 +28,8 @@ import math
 
 import numpy as np
 
+from heatsim.dynamics.integrate import forward_euler_step, symplectic_euler_step
 from heatsim.errors import ParameterError, StabilityError
-from heatsim.integrate import forward_euler_step, symplectic_euler_step
 
 try:  # numba is a declared dependency; the numpy path is the reference
     from numba import njit

@@ -1,0 +1,61 @@
+"""Closure T: temperature-driven target displacement with a kinematic contact (MODEL_SPEC §4 T)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from heatsim.dynamics.closures.base import Closure, register
+from heatsim.dynamics.forces import saturate_temperature
+
+
+@register("T")
+class TargetDisplacement(Closure):
+    """T: kinematic contact P_c = X_c + S_H F_hat; g_i = kappa_i (P_i - P_i*) (§4 T).
+
+    Heat on the rest geometry; theta_i = (T_i - T0)/(T_c - T0) (saturated T when S is on),
+    target P_i* = X_i + S_H theta_i d_i with d_i = F_hat ("force") or the rest normal
+    oriented with the load ("normal": -n_i under compression); option theta^(1/2) ("energy map").
+    Eq. 17-19 are not used.
+    """
+
+    rest_geometry = True
+    kinematic_contact = True
+
+    def __init__(self, model):
+        super().__init__(model)
+        self._S = 0.0
+        self._dir = np.zeros(3)
+
+    def contact_target(self, F_vec, F_mag):
+        m = self.model
+        if F_mag == 0.0:
+            self._S, self._dir = 0.0, np.zeros(3)
+            return m.X[m.contact].copy()
+        self._dir = F_vec / F_mag
+        self._S = m.contact_displacement_magnitude(F_mag)
+        return m.X[m.contact] + self._S * self._dir
+
+    def targets(self, T):
+        m = self.model
+        T0 = m.params.T0
+        if m.params.T_sat is not None:
+            T = saturate_temperature(T, T0, m.params.T_sat)
+        dTc = T[m.contact] - T0
+        if self._S == 0.0 or dTc == 0.0:
+            return m.X
+        theta = np.clip((T - T0) / dTc, 0.0, None)
+        if m.options.energy_map:
+            theta = np.sqrt(theta)
+        if m.options.target_direction == "force":
+            d = self._dir[None, :]
+        else:
+            n = m.rest_normals
+            s = 1.0 if float(np.dot(self._dir, n[m.contact])) >= 0.0 else -1.0
+            d = s * n
+        return m.X + (self._S * theta)[:, None] * d
+
+    def internal_force(self, P, V, T):
+        return self.model.kappa[:, None] * (P - self.targets(T))
+
+    def stiffness(self, P, T):
+        return self.model.kappa.copy()

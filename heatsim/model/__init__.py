@@ -1,0 +1,10 @@
+"""The heat-analogy model: parameters and options, load protocols, the model and its simulate
+loop, and the Trajectory it returns."""
+
+from heatsim.model.model import HeatAnalogyModel
+from heatsim.model.parameters import OPTION_TABLE, ModelOptions, ModelParameters
+from heatsim.model.protocols import DisplacementControl, ForceRamp, StepHold
+from heatsim.model.trajectory import Trajectory
+
+__all__ = ["HeatAnalogyModel", "ModelParameters", "ModelOptions", "OPTION_TABLE",
+           "ForceRamp", "StepHold", "DisplacementControl", "Trajectory"]
