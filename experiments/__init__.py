@@ -7,15 +7,20 @@
     runs = run_sweep(load_sweep("experiments/sweeps/fig5.toml"), "results/fig5", workers=2)
 """
 
-from experiments.driver import collect_metadata, run_sweep, summary_table
-from experiments.golden import check_golden, update_golden
-from experiments.metrics import curve_l2_error, field_errors, nonlinearity_index, stiffness_ratio
 from experiments.report import reproduce, write_report
-from experiments.runner import RunResult, execute_run, run_scene
-from experiments.scene import Scene, load_scene
-from experiments.schema import SCHEMA, Field
-from experiments.store import ResultStore
-from experiments.sweep import Sweep, load_sweep
+from experiments.run.metrics import (
+    curve_l2_error,
+    field_errors,
+    nonlinearity_index,
+    stiffness_ratio,
+)
+from experiments.run.runner import RunResult, execute_run, run_scene
+from experiments.scene.scene import Scene, load_scene
+from experiments.scene.schema import SCHEMA, Field
+from experiments.studies.golden import check_golden, update_golden
+from experiments.sweep.driver import collect_metadata, run_sweep, summary_table
+from experiments.sweep.store import ResultStore
+from experiments.sweep.sweep import Sweep, load_sweep
 
 __all__ = [
     "Scene",

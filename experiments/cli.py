@@ -10,16 +10,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from experiments.scene import load_scene, tomllib
-from experiments.sweep import Sweep, file_hash, load_sweep
+from experiments.catalogue import FIGURES_DIR, REPO_ROOT, SHIPPED_SCENES, SHIPPED_SWEEPS
+from experiments.scene.scene import load_scene, tomllib
+from experiments.sweep.sweep import Sweep, file_hash, load_sweep
 from heatsim.errors import HeatsimError
 
 __all__ = ["main", "build_parser", "REPO_ROOT", "SHIPPED_SWEEPS", "SHIPPED_SCENES"]
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-SHIPPED_SCENES = REPO_ROOT / "experiments" / "scenes"
-SHIPPED_SWEEPS = REPO_ROOT / "experiments" / "sweeps"
-REPORT_FIG_DIR = REPO_ROOT / "paper_figures" / "out"
+REPORT_FIG_DIR = FIGURES_DIR
 
 
 class _BadInput(Exception):
@@ -98,7 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("calibrate", help="fit closure parameters to an SVK reference",
                        description="Calibrate the free parameters of each closure against "
                        "the St Venant-Kirchhoff reference of a scene or sweep "
-                       "(experiments.calibration); writes results/calibration/*.json.")
+                       "(experiments.calibration.calibration); writes results/calibration/*.json.")
     p.add_argument("scene", help="scene or sweep file (TOML)")
     p.add_argument("--closure", action="append", metavar="C",
                    help="closure to calibrate (repeatable; default: the scene's)")
@@ -119,14 +117,14 @@ def _out_dir(args, name: str) -> Path:
 
 def _preflight(scenes) -> None:
     """Build every scene's mesh, supports, contact and protocol before anything is written."""
-    from experiments.build import preflight
+    from experiments.run.build import preflight
 
     for sc in scenes:
         preflight(sc)
 
 
 def _cmd_run(args) -> int:
-    from experiments.driver import run_sweep, summary_table
+    from experiments.sweep.driver import run_sweep, summary_table
 
     scene = load_scene(args.scene, quick=args.quick, overrides=_parse_set(args.set))
     _preflight([scene])
@@ -144,7 +142,7 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from experiments.driver import run_sweep, summary_table
+    from experiments.sweep.driver import run_sweep, summary_table
 
     if args.workers < 1:
         raise _BadInput(f"--workers must be >= 1, got {args.workers}")
@@ -169,7 +167,7 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_check(args) -> int:
-    from experiments.golden import GOLDEN_DIR, check_golden, update_golden
+    from experiments.studies.golden import GOLDEN_DIR, check_golden, update_golden
 
     gdir = Path(args.golden) if args.golden else GOLDEN_DIR
     if args.update:
@@ -207,9 +205,9 @@ def _cmd_bench(args) -> int:
     """Run the benchmark suites; each writes its own CSV under the output folder."""
     import pandas as pd
 
-    from experiments import bench_realtime
-    from experiments.bench import run_bench
-    from experiments.store import atomic_write_csv
+    from experiments.studies import bench_realtime
+    from experiments.studies.bench import run_bench
+    from experiments.sweep.store import atomic_write_csv
     from reference_fem.bench import run_fem_bench
 
     suites = args.suite or list(BENCH_SUITES)
@@ -235,7 +233,7 @@ def _cmd_bench(args) -> int:
 
 
 def _cmd_calibrate(args) -> int:
-    from experiments.calibration import calibrate_command
+    from experiments.calibration.calibration import calibrate_command
 
     if not Path(args.scene).exists():
         raise FileNotFoundError(f"scene or sweep file not found: {args.scene}")

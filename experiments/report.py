@@ -1,5 +1,5 @@
 """``heatsim reproduce``: run every shipped sweep and scene (and the speed-against-error study
-of experiments.pareto when present), draw the figures, write REPORT.md.
+of experiments.studies.pareto when present), draw the figures, write REPORT.md.
 
 :func:`write_report` builds results/REPORT.md from the results tables only (one section per
 results directory: status counts and the main metrics); its content is meant to be refined.
@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from experiments.store import atomic_write_text
+from experiments.catalogue import FIGURES_DIR
+from experiments.sweep.store import atomic_write_text
 
 __all__ = ["write_report", "reproduce", "draw_figures", "REPORT_METRICS"]
 
@@ -81,7 +82,7 @@ def write_report(results_dir: str | os.PathLike = "results", path=None,
         if len(failed):
             parts.append("")
     try:
-        from experiments.pareto import report_section
+        from experiments.studies.pareto import report_section
     except ImportError:
         report_section = None
     if report_section is not None:
@@ -102,7 +103,7 @@ def draw_figures(results_dir, fig_dir=None) -> str:
         print(f"heatsim: {note}", file=sys.stderr)
         return note
     fig_dir = Path(fig_dir) if fig_dir else (
-        Path(__file__).resolve().parent.parent / "paper_figures" / "out")
+        FIGURES_DIR)
     drawn = draw_all(str(results_dir), str(fig_dir), strict=False)
     lines = [f"Figures drawn into `{fig_dir}`:", ""]
     for _name, png, caption in figure_index(fig_dir):
@@ -119,11 +120,11 @@ def draw_figures(results_dir, fig_dir=None) -> str:
 def reproduce(quick: bool = False, workers: int = 1, dask=None, out="results",
               progress: bool = True) -> int:
     """Run every shipped sweep (then every shipped scene on its own), draw, report."""
-    from experiments.build import preflight
-    from experiments.cli import SHIPPED_SCENES, SHIPPED_SWEEPS
-    from experiments.driver import run_sweep, summary_table
-    from experiments.scene import load_scene
-    from experiments.sweep import Sweep, file_hash, load_sweep
+    from experiments.catalogue import SHIPPED_SCENES, SHIPPED_SWEEPS
+    from experiments.run.build import preflight
+    from experiments.scene.scene import load_scene
+    from experiments.sweep.driver import run_sweep, summary_table
+    from experiments.sweep.sweep import Sweep, file_hash, load_sweep
 
     out = Path(out)
     sweeps = [load_sweep(p, quick=quick) for p in sorted(SHIPPED_SWEEPS.glob("*.toml"))]
@@ -139,8 +140,8 @@ def reproduce(quick: bool = False, workers: int = 1, dask=None, out="results",
     for sw in sweeps + singles:
         runs = run_sweep(sw, out / sw.name, workers=workers, dask=dask, progress=progress)
         print(f"== {sw.name}\n{summary_table(runs, sw.axes)}")
-    try:  # the speed-against-error study (experiments.pareto), when present
-        from experiments.pareto import run_study
+    try:  # the speed-against-error study (experiments.studies.pareto), when present
+        from experiments.studies.pareto import run_study
     except ImportError:
         run_study = None
     if run_study is not None:

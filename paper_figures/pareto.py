@@ -1,7 +1,7 @@
 """Speed against error: wall time per update (log) against the error relative to the finest
 St Venant-Kirchhoff reference, one point per configuration, the Pareto front marked.
 
-Reads ``results/pareto/summary.csv`` (written by ``experiments.pareto``) only; never imports a
+Reads ``results/pareto/summary.csv`` (written by ``experiments.studies.pareto``) only; never imports a
 solver. Left panel: time per update (from rest to a new equilibrium, or one FEM solve); right
 panel: time per time step (surface models) or per load step (FEM).
 """
@@ -54,7 +54,7 @@ def draw(results_dir="results", out_dir=DEFAULT_OUT) -> list[Path]:
     """Draw ``pareto.png/.pdf/.json`` from ``<results_dir>/pareto/summary.csv``."""
     path = Path(results_dir) / "pareto" / "summary.csv"
     if not path.exists():
-        raise MissingResults({NAME: [f"{path} (run experiments.pareto.run_study)"]})
+        raise MissingResults({NAME: [f"{path} (run experiments.studies.pareto.run_study)"]})
     s = pd.read_csv(path)
     s = s[s["complete"].astype(str).str.lower().isin(("true", "1"))] if "complete" in s else s
     fig = style.figure(style.TWO_COLUMN, 2.8)

@@ -1,4 +1,4 @@
-"""Calibration of closure parameters (experiments.calibration), on model-made synthetic data."""
+"""Calibration of closure parameters (experiments.calibration.calibration), on model-made synthetic data."""
 
 import math
 import warnings
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from experiments import calibration as C
+from experiments.calibration import calibration as C
 from experiments.errors import SceneError
-from experiments.scene import load_scene
+from experiments.scene.scene import load_scene
 from heatsim.errors import ParameterError
 
 DOWN = np.array([0.0, 0.0, -1.0])

@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from experiments.cli import SHIPPED_SCENES, main
-from experiments.golden import GOLDEN_DIR, load_cases
+from experiments.studies.golden import GOLDEN_DIR, load_cases
 
 SCENE = str(SHIPPED_SCENES / "validation_superquadric.toml")
 

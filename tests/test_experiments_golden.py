@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from experiments.golden import GOLDEN_DIR, check_golden, load_cases, update_golden
+from experiments.studies.golden import GOLDEN_DIR, check_golden, load_cases, update_golden
 
 CASE = "A_fig5_ramp_grid"  # a fast case (grid net, no FEM)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from experiments import metrics as M
+from experiments.run import metrics as M
 
 
 def test_field_errors_exact():

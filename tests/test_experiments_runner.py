@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from experiments.build import build_contact, build_mesh, build_model, build_supports
 from experiments.cli import SHIPPED_SCENES, SHIPPED_SWEEPS
-from experiments.runner import execute_run, run_scene
-from experiments.scene import load_scene
-from experiments.sweep import load_sweep
+from experiments.run.build import build_contact, build_mesh, build_model, build_supports
+from experiments.run.runner import execute_run, run_scene
+from experiments.scene.scene import load_scene
+from experiments.sweep.sweep import load_sweep
 
 
 def test_fig5_scene_has_400_mass_points_and_seed_units():
@@ -90,7 +90,7 @@ def test_real_sweep_serial_pool_and_dask_are_identical(tmp_path):
     import pandas as pd
 
     distributed = pytest.importorskip("distributed")
-    from experiments.driver import run_sweep
+    from experiments.sweep.driver import run_sweep
 
     p = tmp_path / "sw.toml"
     p.write_text(f'scene = "{SHIPPED_SCENES / "fig5.toml"}"\n[grid]\n'

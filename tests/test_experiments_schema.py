@@ -7,9 +7,9 @@ import math
 import pytest
 
 from experiments.errors import SceneError
-from experiments.scene import load_scene
-from experiments.schema import SCHEMA, schema_markdown
-from experiments.units import KGF
+from experiments.scene.scene import load_scene
+from experiments.scene.schema import SCHEMA, schema_markdown
+from experiments.scene.units import KGF
 from heatsim.errors import ParameterError
 
 

@@ -17,10 +17,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from experiments.driver import run_sweep, summary_table
 from experiments.errors import SceneError
-from experiments.runner import RunResult
-from experiments.sweep import expand_axis, expand_grid, load_sweep
+from experiments.run.runner import RunResult
+from experiments.sweep.driver import run_sweep, summary_table
+from experiments.sweep.sweep import expand_axis, expand_grid, load_sweep
 
 BASE = """
 name = "base"
@@ -172,8 +172,8 @@ def test_interrupted_sweep_resumes_and_loses_no_finished_run(tmp_path):
 _KILL_SCRIPT = """
 import sys
 sys.path.insert(0, {tests!r})
-from experiments.sweep import load_sweep
-from experiments.driver import run_sweep
+from experiments.sweep.sweep import load_sweep
+from experiments.sweep.driver import run_sweep
 from test_experiments_sweep import fake_run
 run_sweep(load_sweep({sweep!r}), {out!r}, run_fn=fake_run, progress=False)
 """

@@ -1,4 +1,4 @@
-"""Speed-against-error study (experiments.pareto) and its figure (paper_figures.pareto)."""
+"""Speed-against-error study (experiments.studies.pareto) and its figure (paper_figures.pareto)."""
 
 import warnings
 
@@ -7,9 +7,9 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose
 
-from experiments import pareto as PA
-from experiments.calibration import CaseModel, Reference, quasi_static_response
-from experiments.scene import load_scene
+from experiments.calibration.calibration import CaseModel, Reference, quasi_static_response
+from experiments.scene.scene import load_scene
+from experiments.studies import pareto as PA
 
 
 def test_pareto_front_marks_the_non_dominated_points():

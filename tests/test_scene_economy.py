@@ -13,8 +13,8 @@ SCENE = Path(__file__).resolve().parent.parent / "experiments" / "scenes" / "fig
 
 PROBE = """
 import json, sys
-from experiments.scene import load_scene
-from experiments.runner import run_scene
+from experiments.scene.scene import load_scene
+from experiments.run.runner import run_scene
 scene = load_scene(sys.argv[1], quick=True)
 res = run_scene(scene)
 print(json.dumps({

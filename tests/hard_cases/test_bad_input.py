@@ -18,7 +18,7 @@ import pytest
 
 from experiments.cli import main
 from experiments.errors import SceneError
-from experiments.scene import load_scene
+from experiments.scene.scene import load_scene
 from heatsim.errors import HeatsimError, MeshError, ParameterError
 from heatsim.model.parameters import ModelOptions, ModelParameters
 

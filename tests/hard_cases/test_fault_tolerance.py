@@ -22,9 +22,9 @@ import pandas as pd
 import pytest
 
 from experiments.cli import main
-from experiments.driver import run_sweep
-from experiments.runner import RunResult
-from experiments.sweep import load_sweep
+from experiments.run.runner import RunResult
+from experiments.sweep.driver import run_sweep
+from experiments.sweep.sweep import load_sweep
 
 from .conftest import TINY_SCENE
 
@@ -55,8 +55,8 @@ def _sweep_file(tmp_path: Path, grid: str) -> Path:
 _SCRIPT = """
 import sys
 sys.path.insert(0, {tests!r})
-from experiments.sweep import load_sweep
-from experiments.driver import run_sweep
+from experiments.sweep.sweep import load_sweep
+from experiments.sweep.driver import run_sweep
 from hard_cases.test_fault_tolerance import slow_fake_run
 run_sweep(load_sweep({sweep!r}), {out!r}, run_fn=slow_fake_run, progress=False)
 """
@@ -216,9 +216,9 @@ def test_concurrent_runs_do_not_share_warnings(tmp_path, monkeypatch):
     with events so that the drifting run A warns while the quiet run B is inside its capture."""
     import threading
 
-    import experiments.simulate as sim
-    from experiments.runner import execute_run, run_scene
-    from experiments.scene import load_scene
+    import experiments.run.simulate as sim
+    from experiments.run.runner import execute_run, run_scene
+    from experiments.scene.scene import load_scene
 
     (tmp_path / "tiny.toml").write_text(TINY_SCENE)
     drifting = load_scene(tmp_path / "tiny.toml", overrides={"model.closure": "L"})

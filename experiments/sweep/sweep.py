@@ -35,8 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from experiments.errors import SceneError
-from experiments.scene import Scene, load_scene, read_toml
-from experiments.schema import SCHEMA, unknown_key_message
+from experiments.scene.scene import Scene, load_scene, read_toml
+from experiments.scene.schema import SCHEMA, unknown_key_message
 
 __all__ = ["Sweep", "load_sweep", "expand_axis", "expand_grid", "file_hash"]
 

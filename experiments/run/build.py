@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from experiments.errors import SceneError
-from experiments.scene import Scene
-from experiments.schema import AUTO
+from experiments.scene.scene import Scene
+from experiments.scene.schema import AUTO
 
 __all__ = [
     "resolution",
@@ -145,7 +145,7 @@ def build_parameters(scene: Scene, mesh):
     )
     name = scene["model.calibration"]
     if name:
-        from experiments.calibration import calibrated_parameters, load_calibration
+        from experiments.calibration.calibration import calibrated_parameters, load_calibration
 
         record = load_calibration(name)
         if record["closure"] != scene["model.closure"]:

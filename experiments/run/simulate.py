@@ -1,6 +1,6 @@
 """The real run function: one scene through the heat-analogy model and its FEM references.
 
-:func:`simulate_scene` builds the model (experiments.build), runs the load protocol, runs the
+:func:`simulate_scene` builds the model (experiments.run.build), runs the load protocol, runs the
 linear and/or SVK references at the peak load, and returns a RunResult with
 
 - row: ``status`` (of the HCA run: ok, unstable, failed), ``status.fem_<kind>`` (ok or
@@ -23,8 +23,8 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from experiments import metrics as M
-from experiments.build import (
+from experiments.run import metrics as M
+from experiments.run.build import (
     build_model,
     build_protocol,
     build_solid,
@@ -32,8 +32,8 @@ from experiments.build import (
     fem_surface,
     load_direction,
 )
-from experiments.runner import RunResult
-from experiments.scene import Scene
+from experiments.run.runner import RunResult
+from experiments.scene.scene import Scene
 
 __all__ = ["simulate_scene", "compare_time", "run_reference"]
 
@@ -237,7 +237,7 @@ def _positions_at(traj, t: float) -> np.ndarray:
 
 
 def _fields(scene, model, traj, mesh, contact, supports, snap_times) -> dict:
-    from experiments.build import conductivity_field
+    from experiments.run.build import conductivity_field
 
     X = np.asarray(mesh.points)
     k = np.broadcast_to(np.asarray(conductivity_field(scene, mesh), float), (len(X),))

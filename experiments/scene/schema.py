@@ -28,7 +28,7 @@ class Field:
     kind is one of ``float, int, bool, str, choice, floats, ints, strs, regions``; ``floats``
     etc. are lists (``size`` fixes the length). ``auto`` allows the string "auto" besides a
     value. ``lo``/``hi`` bound numbers (``open_lo``/``open_hi`` exclude the bound).
-    ``dim`` is the dimension name of experiments.units (``"load"``: force or length, set by
+    ``dim`` is the dimension name of experiments.scene.units (``"load"``: force or length, set by
     ``load.control``).
     """
 

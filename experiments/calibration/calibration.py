@@ -171,7 +171,7 @@ class Reference:
         return abs(float(self.displacement[-1]))
 
     def save(self, path) -> None:
-        from experiments.store import atomic_save_npz
+        from experiments.sweep.store import atomic_save_npz
 
         atomic_save_npz(path, forces=self.forces, displacement=self.displacement,
                         field=self.field, direction=self.direction,
@@ -206,8 +206,8 @@ def svk_reference(scene, kind: str = "svk", cache_dir=None, levels=None) -> Refe
 
     The cache file is ``<cache_dir>/<kind>_<scene.run_id>.npz``.
     """
-    from experiments.build import build_contact, build_mesh, load_direction
-    from experiments.simulate import run_reference
+    from experiments.run.build import build_contact, build_mesh, load_direction
+    from experiments.run.simulate import run_reference
 
     path = None
     if cache_dir is not None:
@@ -241,7 +241,7 @@ class LoadCase:
 
 def case_scene(base, case: LoadCase):
     """The Scene of ``case``: the base scene's given keys with the case's overrides."""
-    from experiments.scene import load_scene
+    from experiments.scene.scene import load_scene
 
     given = dict(base.given)
     given.update(case.overrides)
@@ -276,7 +276,7 @@ class CaseModel:
     once); ``closure`` may differ from the scene's (e.g. "M", the mass-spring baseline)."""
 
     def __init__(self, scene, closure: str | None = None, option_changes: dict | None = None):
-        from experiments.build import (
+        from experiments.run.build import (
             build_contact,
             build_mesh,
             build_options,
@@ -513,7 +513,7 @@ def calibrate(closure: str, fit: list[tuple[CaseModel, Reference]],
 # ------------------------------------------------------------------------------- storage
 def save_calibration(record: dict, root=None) -> Path:
     """Write ``<root>/<record['name']>.json`` atomically (root default results/calibration)."""
-    from experiments.store import atomic_write_json
+    from experiments.sweep.store import atomic_write_json
 
     root = Path(root) if root is not None else CALIBRATION_DIR
     root.mkdir(parents=True, exist_ok=True)
@@ -549,11 +549,11 @@ def calibrate_command(path, quick: bool = False, out=None, closures=None,
     Writes ``<out>/<scene>-<closure>.json`` (out default results/calibration) and returns the
     records. ``quick``: one load level per case, two held-out cases, 12 evaluations.
     """
-    from experiments.scene import load_scene, read_toml
+    from experiments.scene.scene import load_scene, read_toml
 
     data = read_toml(path)
     if "scene" in data and ("grid" in data or "set" in data):
-        from experiments.sweep import load_sweep
+        from experiments.sweep.sweep import load_sweep
 
         scenes = list(load_sweep(path, quick=quick).scenes)
         base = scenes[0]

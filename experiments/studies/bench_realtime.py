@@ -31,6 +31,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
+from experiments.catalogue import REPO_ROOT
 from heatsim.errors import MeshQualityWarning, StabilityError
 from heatsim.geometry.mesh import SurfaceMesh
 from heatsim.geometry.shapes import (
@@ -50,7 +51,7 @@ __all__ = ["run_scaling_bench", "run_haptic_bench", "run_active_region_bench",
            "run_dense_gauss_bench",
            "machine_info", "bench_scene", "write_csv_atomic", "BENCH_DIR"]
 
-BENCH_DIR = Path(__file__).resolve().parent.parent / "results" / "bench"
+BENCH_DIR = REPO_ROOT / "results" / "bench"
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -184,10 +185,10 @@ def _dense_gauss_one_thread(n_nodes: int, heat: str, repeats: int) -> tuple[floa
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
                MKL_NUM_THREADS="1")
     code = ("import json, warnings; warnings.simplefilter('ignore');"
-            "from experiments.bench_realtime import bench_scene, _dense_gauss_step;"
+            "from experiments.studies.bench_realtime import bench_scene, _dense_gauss_step;"
             f"m = bench_scene({int(n_nodes)}, 'A', {heat!r});"
             f"print(json.dumps(_dense_gauss_step(m, {int(repeats)})))")
-    root = Path(__file__).resolve().parent.parent
+    root = REPO_ROOT
     out = subprocess.run([sys.executable, "-c", code], env=env, cwd=root, check=True,
                          capture_output=True, text=True).stdout
     w, c = json.loads(out.strip().splitlines()[-1])

@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 
 import pandas as pd
 
-from experiments.scene import Scene
-from experiments.store import CURVE_COLUMNS
+from experiments.scene.scene import Scene
+from experiments.sweep.store import CURVE_COLUMNS
 
 __all__ = ["RunResult", "run_scene", "execute_run", "scene_columns", "CURVE_MODELS"]
 
@@ -71,7 +71,7 @@ def scene_columns(scene: Scene) -> dict:
 
 def run_scene(scene: Scene) -> RunResult:
     """Run the heat-analogy model for ``scene`` and the FEM references it asks for."""
-    from experiments.simulate import simulate_scene
+    from experiments.run.simulate import simulate_scene
 
     return simulate_scene(scene)
 
@@ -136,7 +136,7 @@ def execute_run(task) -> dict:
 #: seconds a child run process may take beyond the run's time limit (interpreter start, imports)
 CHILD_STARTUP = 60.0
 
-_CHILD = ("import pickle, sys; from experiments.runner import execute_run; "
+_CHILD = ("import pickle, sys; from experiments.run.runner import execute_run; "
           "sys.stdout.buffer.write(pickle.dumps(execute_run(pickle.loads(sys.stdin.buffer.read()))))")
 
 

@@ -28,14 +28,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from experiments.catalogue import GOLDEN_DIR as _GOLDEN_DIR
 from experiments.errors import SceneError
-from experiments.scene import load_scene, read_toml
-from experiments.store import atomic_write_csv
+from experiments.scene.scene import load_scene, read_toml
+from experiments.sweep.store import atomic_write_csv
 
 __all__ = ["GOLDEN_DIR", "GoldenCase", "CheckReport", "load_cases", "quantities",
            "default_tolerance", "check_golden", "update_golden", "CURVE_FRACTIONS"]
 
-GOLDEN_DIR = Path(__file__).resolve().parent.parent / "results" / "golden"
+GOLDEN_DIR = _GOLDEN_DIR
 CURVE_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
 _COLUMNS = ["quantity", "value", "atol", "rtol"]
 
@@ -160,13 +161,13 @@ class CheckReport:
 
 
 def _run_case(case: GoldenCase, run_fn=None, out=None):
-    from experiments.runner import execute_run, run_scene
+    from experiments.run.runner import execute_run, run_scene
 
     scene = load_scene(case.scene, quick=True, overrides=case.overrides, name=case.name)
     res = execute_run((run_fn or run_scene, scene.to_dict()))
     curves = pd.DataFrame(res["curves"])
     if out is not None:
-        from experiments.store import ResultStore
+        from experiments.sweep.store import ResultStore
 
         store = ResultStore(Path(out))
         store.create()

@@ -18,10 +18,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from experiments.executors import WorkerLost, make_executor
-from experiments.runner import execute_run, run_scene
-from experiments.store import ResultStore
-from experiments.sweep import Sweep
+from experiments.catalogue import REPO_ROOT
+from experiments.run.runner import execute_run, run_scene
+from experiments.sweep.executors import WorkerLost, make_executor
+from experiments.sweep.store import ResultStore
+from experiments.sweep.sweep import Sweep
 
 __all__ = ["run_sweep", "collect_metadata", "summary_table", "git_state"]
 
@@ -31,7 +32,7 @@ _PACKAGES = ("numpy", "scipy", "pandas", "scikit-fem", "meshio", "tqdm", "dask",
 
 def git_state(repo: str | os.PathLike | None = None) -> dict:
     """{"commit": sha or None, "dirty": bool or None} of the repository holding this code."""
-    repo = Path(repo or Path(__file__).resolve().parent.parent)
+    repo = Path(repo or REPO_ROOT)
     try:
         sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True,
                              text=True, timeout=10, check=True).stdout.strip()
@@ -79,7 +80,7 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
     Parameters
     ----------
     sweep : Sweep
-        Validated sweep (see :func:`experiments.sweep.load_sweep`).
+        Validated sweep (see :func:`experiments.sweep.sweep.load_sweep`).
     out : path
         Results directory (created here, after validation).
     workers : int
@@ -87,13 +88,13 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
     dask : str or distributed.Client, optional
         Scheduler address; overrides ``workers``.
     run_fn : callable, optional
-        ``Scene -> RunResult``; default :func:`experiments.runner.run_scene`. Must be
+        ``Scene -> RunResult``; default :func:`experiments.run.runner.run_scene`. Must be
         picklable for the pool and Dask.
     retry_failed : bool
         Rerun runs stored with status ``failed``.
     time_limit : float, optional
         Seconds per run; a run still going is stored as failed with its message (serial and
-        pool executors; see :func:`experiments.runner.execute_run`).
+        pool executors; see :func:`experiments.run.runner.execute_run`).
     """
     if time_limit is not None and not (float(time_limit) > 0):
         from heatsim.errors import ParameterError
@@ -156,8 +157,8 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
 
 def _scene_units(row, key: str):
     """A runs.csv (SI) value of ``key`` in the units the scene was written in."""
-    from experiments.schema import SCHEMA
-    from experiments.units import unit_factor
+    from experiments.scene.schema import SCHEMA
+    from experiments.scene.units import unit_factor
 
     v = row[key]
     fld = SCHEMA.get(key)

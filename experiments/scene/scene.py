@@ -21,8 +21,8 @@ from pathlib import Path
 from typing import Any
 
 from experiments.errors import SceneError
-from experiments.schema import AUTO, SCHEMA, unknown_key_message, validate_value
-from experiments.units import SEED_PRESET, unit_factor
+from experiments.scene.schema import AUTO, SCHEMA, unknown_key_message, validate_value
+from experiments.scene.units import SEED_PRESET, unit_factor
 
 if sys.version_info >= (3, 11):
     import tomllib

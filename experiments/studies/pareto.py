@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from experiments.calibration import (
+from experiments.calibration.calibration import (
     CaseModel,
     Reference,
     Staircase,
@@ -45,6 +45,7 @@ from experiments.calibration import (
     standard_cases,
     svk_reference,
 )
+from experiments.catalogue import REPO_ROOT, SHIPPED_SCENES
 
 __all__ = [
     "SCENE",
@@ -62,7 +63,7 @@ __all__ = [
     "run_study",
 ]
 
-SCENE = Path(__file__).resolve().parent / "scenes" / "validation_superquadric.toml"
+SCENE = SHIPPED_SCENES / "validation_superquadric.toml"
 #: contact patch radius (m): just past the level-0 contact one-ring (8.4-9.3 mm), so the FEM
 #: patch is the same physical area (the level-0 fan) on the refined FEM surfaces
 CONTACT_RADIUS = 0.0095
@@ -80,7 +81,7 @@ CALIBRATION_FORCE_TOL = 1e-5
 def base_scene(quick: bool = False):
     """The validation scene with the fixed contact radius and 8 SVK load steps (``quick``: the
     10 x 10 ring net)."""
-    from experiments.scene import load_scene
+    from experiments.scene.scene import load_scene
 
     # P1, uniform layers: the FEM configurations and the level-1 "finest SVK" reference of
     # docs/SPEED_VS_ERROR.md (the validation scene itself now asks for the P2 reference)
@@ -272,7 +273,7 @@ def _fmt_time(t) -> str:
 # ------------------------------------------------------------------------------- runs
 def _at_eval_points(X_eval, mesh, U):
     """A field on ``mesh`` nodes read at the evaluation points (identity on the same mesh)."""
-    from experiments.metrics import interpolate_on_surface
+    from experiments.run.metrics import interpolate_on_surface
 
     P = np.asarray(mesh.points)
     if P.shape == X_eval.shape and np.allclose(P, X_eval):
@@ -282,7 +283,7 @@ def _at_eval_points(X_eval, mesh, U):
 
 def _surface_run(cfg: Configuration, scene, ref: Reference, X_eval, cal: dict | None,
                  repeats: int, hold: float) -> dict:
-    from experiments.scene import load_scene
+    from experiments.scene.scene import load_scene
 
     sc = load_scene(dict(scene.given, **{"geometry.level": cfg.level}), name=scene.name)
     opt = {"heat": cfg.heat, "safety": cfg.safety, "integrator": cfg.integrator}
@@ -327,7 +328,7 @@ def _surface_run(cfg: Configuration, scene, ref: Reference, X_eval, cal: dict | 
 
 
 def _fem_run(cfg: Configuration, scene, ref: Reference, X_eval, repeats: int) -> dict:
-    from experiments.build import (
+    from experiments.run.build import (
         build_contact,
         build_mesh,
         build_solid,
@@ -335,7 +336,7 @@ def _fem_run(cfg: Configuration, scene, ref: Reference, X_eval, repeats: int) ->
         fem_surface,
         load_direction,
     )
-    from experiments.scene import load_scene
+    from experiments.scene.scene import load_scene
     from reference_fem.loads import ForceLoad, contact_patch
     from reference_fem.materials import Material
 
@@ -413,7 +414,7 @@ def _calibrations(base, closures, out: Path, quick: bool, progress: bool,
                   reuse: bool = True) -> dict:
     """Calibrate each closure against coarse (level-0) SVK on the standard fit cases; store
     ``results/calibration/pareto-<closure>.json``; return {closure: record}."""
-    from experiments.calibration import load_calibration
+    from experiments.calibration.calibration import load_calibration
 
     cal_dir = out.parent / "calibration"
     cases = standard_cases(base)
@@ -452,8 +453,8 @@ def run_study(out="results/pareto", quick: bool = False, repeats: int | None = N
     only : configuration names to (re)run; the other rows are kept from the stored
     pareto.csv (all configurations when None or when no table is stored).
     """
-    from experiments.build import build_mesh
-    from experiments.store import atomic_write_csv, atomic_write_json
+    from experiments.run.build import build_mesh
+    from experiments.sweep.store import atomic_write_csv, atomic_write_json
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -464,7 +465,7 @@ def run_study(out="results/pareto", quick: bool = False, repeats: int | None = N
     cfgs = configurations(quick)
     closures = [c for c in CALIBRATED if any(k.closure == c and k.calibrated for k in cfgs)]
     cals = _calibrations(base, closures, out, quick, progress)
-    from experiments.scene import load_scene
+    from experiments.scene.scene import load_scene
 
     scenes = {name: load_scene(dict(base.given, **ov), name=f"pareto-{name}")
               for name, ov in validation_cases(quick)}
@@ -530,7 +531,7 @@ def _metadata(quick, ref_level, refs, cals, wall, repeats) -> dict:
 
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                                cwd=Path(__file__).parent, check=False).stdout.strip()
+                                cwd=REPO_ROOT, check=False).stdout.strip()
     except OSError:
         commit = ""
     return {
@@ -547,11 +548,11 @@ def _metadata(quick, ref_level, refs, cals, wall, repeats) -> dict:
 
 
 def main(argv=None) -> int:
-    """``python -m experiments.pareto [--quick] [--out DIR]``: run the study, print the
+    """``python -m experiments.studies.pareto [--quick] [--out DIR]``: run the study, print the
     summary and the budget table."""
     import argparse
 
-    ap = argparse.ArgumentParser(prog="python -m experiments.pareto")
+    ap = argparse.ArgumentParser(prog="python -m experiments.studies.pareto")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default="results/pareto")
     ap.add_argument("--no-progress", action="store_true")

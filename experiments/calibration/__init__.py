@@ -1,0 +1,1 @@
+"""Calibration of the surface models' free parameters against an FEM reference."""
