@@ -9,7 +9,7 @@ also a script: ``python -m paper_figures.fig5 --results results --out paper_figu
 :func:`figure_index` lists the drawn figures with captions for results/REPORT.md.
 
 This package reads result files and never imports a solver (heatsim, reference_fem,
-experiments); ``tests/test_figures.py`` checks that.
+experiments); ``tests/paper_figures/test_figures.py`` checks that.
 """
 
 from __future__ import annotations

@@ -41,7 +41,7 @@ def linear_stiffness(basis, material, method: str = "vectorised") -> sp.csr_matr
     ``method="skfem"`` assembles scikit-fem's ``linear_elasticity`` form (one form call per
     pair of local basis functions, slow for P2); ``"vectorised"`` (default) evaluates the same
     bilinear form with batched products over all elements (the SVK tangent at u = 0). The two
-    agree to rounding (tests/test_fem_linear.py).
+    agree to rounding (tests/reference_fem/test_linear.py).
     """
     if method == "skfem":
         return linear_elasticity(*lame_parameters(material.E, material.nu)).assemble(basis).tocsr()

@@ -1,7 +1,7 @@
 """Compiled (numba) kernels of the heat operator assembly and the explicit update.
 
 Each kernel is one pass over faces, nodes or couplings and reproduces a numpy reference path
-to rounding (tests/test_conduction.py compares them):
+to rounding (tests/heatsim/heat/test_operators.py compares them):
 
 * ``tri_geometry``: cotangent edge weights ``w_ij = 1/2 (cot a + cot b)`` and Meyer's mixed
   Voronoi areas (reference: ``SurfaceMesh.edge_weights`` / ``control_areas``; Eq. 11,

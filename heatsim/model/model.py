@@ -319,7 +319,7 @@ class HeatAnalogyModel:
         if F_mag is None:
             F_mag = math.sqrt(float(F_vec @ F_vec))
         closure = self.closure
-        if self._fused is not None:  # same state within 1e-12 (tests/test_kernels.py)
+        if self._fused is not None:  # same state within 1e-12 (tests/heatsim/realtime/test_fused.py)
             self._fused.advance(F_vec, dt, 1, target=target, target_velocity=target_velocity)
             return
         if closure.kinematic_contact:

@@ -17,7 +17,7 @@ The steady shortcut is exact algebra, not an approximation: only q_c is non-zero
 re-assembles) and each step costs one scaling.
 
 Each compiled kernel has a numpy twin (``backend="numpy"``) giving the same state within
-1e-12 relative (tests/test_kernels.py). Supported: closures L and A, heat "relaxation"
+1e-12 relative (tests/heatsim/realtime/test_fused.py). Supported: closures L and A, heat "relaxation"
 (jacobi, gauss_seidel), "explicit", "steady"; anisotropy conservative / literal; unweighted
 edge forces; no saturation; both integrators. `FusedStepper.supports(model)` says why not.
 """
@@ -372,7 +372,7 @@ def inverted_face(P, faces, n0, backend="numba") -> int:
 # ------------------------------------------------------------------------ the stepper
 class FusedStepper:
     """Advance a `HeatAnalogyModel` in place with the fused kernel (same state as
-    ``model.step`` within 1e-12 relative; tests/test_kernels.py).
+    ``model.step`` within 1e-12 relative; tests/heatsim/realtime/test_fused.py).
 
     Parameters
     ----------

@@ -3,8 +3,8 @@ and writes nothing; the Python API raises the toolkit's exception types with the
 
 Already covered elsewhere (docs/HARD_CASES.md): an unknown key with "did you mean" and the
 file, a TOML syntax error naming the line, a missing sweep file, a bad sweep grid point, a
-contact on a support, --workers 0 (tests/test_cli.py); wrong types, ranges, syntax with
-column (tests/test_experiments_schema.py). The cases below add NaN/inf, zero and negative
+contact on a support, --workers 0 (tests/experiments/test_cli.py); wrong types, ranges, syntax with
+column (tests/experiments/test_schema.py). The cases below add NaN/inf, zero and negative
 values, booleans for numbers, mesh-level failures, sweep-file keys and base scenes.
 """
 

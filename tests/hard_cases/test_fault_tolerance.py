@@ -1,11 +1,11 @@
 """Fault-tolerant sweeps: kills at random moments, per-run time limit, exit status, determinism.
 
 Already covered elsewhere (not repeated here, see docs/HARD_CASES.md):
-tests/test_experiments_sweep.py::test_killed_sweep_keeps_finished_runs_intact (one kill),
+tests/experiments/test_sweep.py::test_killed_sweep_keeps_finished_runs_intact (one kill),
 ::test_interrupted_sweep_resumes_and_loses_no_finished_run (Ctrl-C),
 ::test_failed_and_unstable_runs_are_stored_and_the_sweep_goes_on (a raising run is a row),
 ::test_serial_pool_and_dask_give_identical_tables (fake run, frames compared with tolerance),
-tests/test_experiments_runner.py::test_real_sweep_serial_pool_and_dask_are_identical (slow).
+tests/experiments/test_runner.py::test_real_sweep_serial_pool_and_dask_are_identical (slow).
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ import sys
 sys.path.insert(0, {tests!r})
 from experiments.sweep.sweep import load_sweep
 from experiments.sweep.driver import run_sweep
-from hard_cases.test_fault_tolerance import slow_fake_run
+from tests.hard_cases.test_fault_tolerance import slow_fake_run
 run_sweep(load_sweep({sweep!r}), {out!r}, run_fn=slow_fake_run, progress=False)
 """
 
@@ -91,7 +91,7 @@ def test_sweep_killed_at_random_moments_completes_on_rerun(tmp_path):
     sweep = load_sweep(p)
     all_ids = set(sweep.run_ids)
     out = tmp_path / "out"
-    script = _SCRIPT.format(tests=str(Path(__file__).parent.parent), sweep=str(p), out=str(out))
+    script = _SCRIPT.format(tests=str(Path(__file__).parents[2]), sweep=str(p), out=str(out))
     env = dict(os.environ, FAKE_RUN_DELAY="0.12")
     rng = np.random.default_rng(20050418)
     seen: list[int] = []

@@ -2,10 +2,10 @@
 than the explicit step (MODEL_SPEC §4 A/T, §5; FEM_NOTES §2 pitfalls).
 
 Already covered elsewhere (docs/HARD_CASES.md): SVK dead pressure beyond K/sqrt(3) is a
-SolverError naming the limit point (tests/test_fem_patch.py::
+SolverError naming the limit point (tests/reference_fem/test_patch.py::
 test_dead_pressure_beyond_the_svk_limit_is_a_limit_point), the uniaxial SVK bar at 0.7 and 1.3
 stretch (::test_uniaxial_svk_bar_free_lateral_faces), compressive and tensile smoke runs
-(tests/test_model.py::test_compressive_and_tensile).
+(tests/heatsim/model/test_model.py::test_compressive_and_tensile).
 """
 
 from __future__ import annotations

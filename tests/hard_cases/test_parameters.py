@@ -1,11 +1,11 @@
 """Hard parameters (MODEL_SPEC §5, §6): a result within tolerance, or a named error.
 
 Already covered elsewhere (docs/HARD_CASES.md): contact on a support and empty supports
-(tests/test_model.py::test_parameter_and_option_errors, tests/test_cli.py::
+(tests/heatsim/model/test_model.py::test_parameter_and_option_errors, tests/experiments/test_cli.py::
 test_contact_on_a_support_is_bad_input), 1.1 x and 2 x the time-step bound
-(tests/test_integrate.py::test_requested_dt_above_bound_is_refused, ::
+(tests/heatsim/dynamics/test_integrate.py::test_requested_dt_above_bound_is_refused, ::
 test_twice_the_bound_trips_the_runtime_guard), k < 1e-6 k_max in the heat solve
-(tests/test_conduction.py::test_bad_inputs_raise_named_errors).
+(tests/heatsim/heat/test_operators.py::test_bad_inputs_raise_named_errors).
 """
 
 from __future__ import annotations

@@ -174,5 +174,5 @@ def test_quick_coarsens_and_changes_the_run_id():
 def test_schema_doc_is_up_to_date():
     from pathlib import Path
 
-    doc = (Path(__file__).resolve().parent.parent / "docs" / "SCENES.md").read_text()
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "SCENES.md").read_text()
     assert schema_markdown() in doc, "docs/SCENES.md is stale: regenerate the key table"

@@ -1,7 +1,7 @@
 """Sweeps: grid expansion, resume after interruption, failed runs, serial == pool == dask.
 
 The run function here is a test double (``fake_run``); the real one is tested in
-test_experiments_runner.py.
+experiments/test_runner.py.
 """
 
 from __future__ import annotations
@@ -174,7 +174,7 @@ import sys
 sys.path.insert(0, {tests!r})
 from experiments.sweep.sweep import load_sweep
 from experiments.sweep.driver import run_sweep
-from test_experiments_sweep import fake_run
+from tests.experiments.test_sweep import fake_run
 run_sweep(load_sweep({sweep!r}), {out!r}, run_fn=fake_run, progress=False)
 """
 
@@ -183,7 +183,7 @@ run_sweep(load_sweep({sweep!r}), {out!r}, run_fn=fake_run, progress=False)
 def test_killed_sweep_keeps_finished_runs_intact(tmp_path):
     p = _write(tmp_path, '"model.damping" = {start = 1.0, stop = 7.0, num = 13}')
     out = tmp_path / "out"
-    script = _KILL_SCRIPT.format(tests=str(Path(__file__).parent), sweep=str(p), out=str(out))
+    script = _KILL_SCRIPT.format(tests=str(Path(__file__).parents[2]), sweep=str(p), out=str(out))
     env = dict(os.environ, FAKE_RUN_DELAY="0.15")
     proc = subprocess.Popen([sys.executable, "-c", script], env=env)
     deadline = time.time() + 60

@@ -9,7 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-SCENE = Path(__file__).resolve().parent.parent / "experiments" / "scenes" / "fig3_compressive.toml"
+SCENE = Path(__file__).resolve().parents[2] / "experiments" / "scenes" / "fig3_compressive.toml"
 
 PROBE = """
 import json, sys
