@@ -21,8 +21,7 @@ from experiments.errors import SceneError
 from experiments.scene.scene import load_scene
 from heatsim.errors import HeatsimError, MeshError, ParameterError
 from heatsim.model.parameters import ModelOptions, ModelParameters
-
-from .conftest import TINY_SCENE
+from tests.conftest import TINY_SCENE
 
 SQ = (TINY_SCENE.replace('shape = "plane"', 'shape = "superquadric"')
       .replace("size = [0.1, 0.1]", "eps = [4.0, 4.0]")

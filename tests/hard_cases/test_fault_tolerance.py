@@ -25,8 +25,7 @@ from experiments.cli import main
 from experiments.run.runner import RunResult
 from experiments.sweep.driver import run_sweep
 from experiments.sweep.sweep import load_sweep
-
-from .conftest import TINY_SCENE
+from tests.conftest import TINY_SCENE
 
 BASE = 'name = "base"\n[model]\ndamping = 5.0\nconductivity = 0.4\n'
 

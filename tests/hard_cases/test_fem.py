@@ -18,8 +18,7 @@ from numpy.testing import assert_allclose
 from heatsim.errors import ParameterError, SolverError
 from heatsim.geometry.shapes import superquadric_trimesh, support_bottom, top_node
 from reference_fem import ForceLoad, Material, NewtonOptions, radial_solid, solve_linear, solve_svk
-
-MAT = Material(E=5.0e3, nu=0.45)
+from tests.conftest import MAT
 
 
 @pytest.fixture(scope="module")

@@ -21,8 +21,7 @@ from heatsim.model import HeatAnalogyModel
 from heatsim.model.parameters import ModelOptions
 from heatsim.model.protocols import DisplacementControl, ForceRamp, StepHold
 from reference_fem import Material, svk_uniaxial_lateral_stretch, svk_uniaxial_stress
-
-from .conftest import PARAMS
+from tests.conftest import PARAMS
 
 UP, DOWN = (0.0, 0.0, 1.0), (0.0, 0.0, -1.0)
 

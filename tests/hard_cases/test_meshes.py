@@ -24,8 +24,7 @@ from heatsim.heat.solves import make_heat_solve
 from heatsim.model import HeatAnalogyModel
 from heatsim.model.parameters import ModelOptions
 from heatsim.model.protocols import StepHold
-
-from .conftest import PARAMS
+from tests.conftest import PARAMS
 
 
 def test_degenerate_collinear_face_is_named():

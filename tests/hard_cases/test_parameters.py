@@ -20,8 +20,7 @@ from heatsim.errors import ParameterError, StabilityError, TimeStepError
 from heatsim.model import HeatAnalogyModel
 from heatsim.model.parameters import ModelOptions
 from heatsim.model.protocols import StepHold
-
-from .conftest import PARAMS
+from tests.conftest import PARAMS
 
 
 def _model(plate, params=PARAMS, **opts):

@@ -23,8 +23,7 @@ from reference_fem import (
     vector_basis,
 )
 from reference_fem.errors import PointLoadWarning
-
-MAT = Material(E=5.0e3, nu=0.45)
+from tests.conftest import MAT
 
 
 @pytest.fixture(scope="module")

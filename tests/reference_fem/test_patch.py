@@ -13,7 +13,6 @@ from heatsim.geometry.shapes import sphere_trimesh, superquadric_trimesh
 from reference_fem import (
     BoundaryConditions,
     ElasticityAssembler,
-    Material,
     NewtonOptions,
     linear_stiffness,
     newton_path,
@@ -29,8 +28,8 @@ from reference_fem import (
 from reference_fem.loads import node_set_dofs
 from reference_fem.quality import signed_volumes
 from reference_fem.solid import SolidMesh
+from tests.conftest import MAT
 
-MAT = Material(E=5.0e3, nu=0.45)
 TIGHT = NewtonOptions(rtol=1e-11)  # closed forms are checked to 1e-8: converge further
 F0 = np.eye(3) + np.array([[0.04, -0.02, 0.03], [0.01, -0.05, 0.02], [-0.03, 0.02, 0.06]])
 

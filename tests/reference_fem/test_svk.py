@@ -12,7 +12,6 @@ from reference_fem import (
     DisplacementLoad,
     ElasticityAssembler,
     ForceLoad,
-    Material,
     NewtonOptions,
     linear_stiffness,
     radial_solid,
@@ -23,8 +22,7 @@ from reference_fem import (
     vector_basis,
 )
 from reference_fem.svk import limit_load_factor
-
-MAT = Material(E=5.0e3, nu=0.45)
+from tests.conftest import MAT
 
 
 @pytest.fixture(scope="module")

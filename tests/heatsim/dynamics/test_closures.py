@@ -8,10 +8,9 @@ from heatsim.dynamics.closures import CLOSURES, Closure, register
 from heatsim.errors import ParameterError
 from heatsim.geometry.shapes import centre_node, plane_trimesh
 from heatsim.model import HeatAnalogyModel
-from heatsim.model.parameters import ModelOptions, ModelParameters
+from heatsim.model.parameters import ModelOptions
 from heatsim.model.protocols import StepHold
-
-PARAMS = ModelParameters(mass=1e-3, damping=0.5, conductivity=0.4)
+from tests.conftest import PARAMS
 
 
 def plane(n=9):

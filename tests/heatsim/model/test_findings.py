@@ -11,10 +11,9 @@ from heatsim.errors import DriftWarning
 from heatsim.geometry.shapes import centre_node, plane_trimesh
 from heatsim.heat.solves import make_heat_solve
 from heatsim.model import HeatAnalogyModel
-from heatsim.model.parameters import ModelOptions, ModelParameters
+from heatsim.model.parameters import ModelOptions
 from heatsim.model.protocols import ForceRamp, StepHold
-
-PARAMS = ModelParameters(mass=1e-3, damping=0.5, conductivity=0.4)
+from tests.conftest import PARAMS
 
 
 def plane(n=11, split="checkerboard"):

@@ -10,8 +10,7 @@ from heatsim.geometry.shapes import centre_node, plane_grid, plane_trimesh
 from heatsim.model import HeatAnalogyModel
 from heatsim.model.parameters import OPTION_TABLE, ModelOptions, ModelParameters
 from heatsim.model.protocols import DisplacementControl, ForceRamp, StepHold
-
-PARAMS = ModelParameters(mass=1e-3, damping=0.5, conductivity=0.4)
+from tests.conftest import PARAMS
 
 
 def model(closure="A", n=9, **opts):

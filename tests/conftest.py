@@ -1,4 +1,5 @@
-"""Small shared fixtures of the hard-case catalogue (docs/HARD_CASES.md)."""
+"""Shared constants and fixtures of the whole test suite (import the constants as
+``from tests.conftest import PARAMS``; pytest provides the fixtures by name)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,13 @@ import pytest
 
 from heatsim.geometry.shapes import centre_node, plane_trimesh
 from heatsim.model.parameters import ModelParameters
+from reference_fem.materials import Material
 
 #: A small, quickly settling parameter set (SI): m / gamma = 2 ms.
 PARAMS = ModelParameters(mass=1e-3, damping=0.5, conductivity=0.4)
+
+#: The FEM test material (SI): E = 5 kPa, nu = 0.45 (soft tissue, the validation scenes' nu).
+MAT = Material(E=5.0e3, nu=0.45)
 
 #: A tiny plate scene (7 x 7 triangle net, closure A, step load, no FEM): a real run in < 1 s.
 TINY_SCENE = """\
