@@ -8,15 +8,19 @@ also a script: ``python -m paper_figures.fig5 --results results --out paper_figu
 :func:`draw_all` draws every figure it can and collects what is missing for the others;
 :func:`figure_index` lists the drawn figures with captions for results/REPORT.md.
 
+A figure whose result files are missing is reported as missing (that is data); a figure
+module that cannot be imported (say, matplotlib is not installed) raises an ImportError
+naming the module: it is never taken for missing results.
+
 This package reads result files and never imports a solver (heatsim, reference_fem,
-experiments); ``tests/paper_figures/test_figures.py`` checks that.
+experiments); ``tests/test_architecture.py`` checks its imports and
+``tests/paper_figures/test_figures.py`` what it loads.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -36,12 +40,12 @@ __all__ = [
     "main",
 ]
 
-#: the figure modules of this package, in drawing (and report) order
+#: the figures drawn from the sweeps' result sets, in drawing (and report) order
 CORE_MODULES = ("fig3", "fig4", "fig5", "profiles", "error_maps", "heatmap")
-#: figure modules contributed beside them (same API), drawn when present
-EXTRA_MODULES = ("pareto",)
-MODULES = CORE_MODULES + tuple(
-    m for m in EXTRA_MODULES if importlib.util.find_spec(f"paper_figures.{m}") is not None)
+#: every figure module of this package, in drawing (and report) order: the core figures and
+#: the speed-against-error figure (from ``results/pareto/summary.csv``). A module listed here
+#: that cannot be imported is an error naming it, never a missing figure.
+MODULES = CORE_MODULES + ("pareto",)
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "out"
 
@@ -53,7 +57,12 @@ class DrawnFigures(dict):
 
 
 def _module(name: str):
-    return importlib.import_module(f"paper_figures.{name}")
+    """The figure module ``paper_figures.<name>``; an ImportError names it."""
+    try:
+        return importlib.import_module(f"paper_figures.{name}")
+    except ImportError as exc:
+        raise type(exc)(f"figure module paper_figures.{name} cannot be imported: {exc}",
+                        name=exc.name, path=exc.path) from exc
 
 
 def draw_all(results_dir="results", out_dir=DEFAULT_OUT, strict: bool = True,

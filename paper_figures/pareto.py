@@ -1,9 +1,9 @@
 """Speed against error: wall time per update (log) against the error relative to the finest
 St Venant-Kirchhoff reference, one point per configuration, the Pareto front marked.
 
-Reads ``results/pareto/summary.csv`` (written by ``experiments.studies.pareto``) only; never imports a
-solver. Left panel: time per update (from rest to a new equilibrium, or one FEM solve); right
-panel: time per time step (surface models) or per load step (FEM).
+Reads ``results/pareto/summary.csv`` (written by ``experiments.studies.pareto``) only; never
+imports a solver. Left panel: time per update (from rest to a new equilibrium, or one FEM
+solve); right panel: time per time step (surface models) or per load step (FEM).
 """
 
 from __future__ import annotations
