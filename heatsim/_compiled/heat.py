@@ -1,7 +1,7 @@
-"""Compiled (numba) kernels of the heat operator assembly and the explicit update.
+"""Compiled kernels of the heat operator assembly and of the heat solves' updates (Eq. 9-12).
 
-Each kernel is one pass over faces, nodes or couplings and reproduces a numpy reference path
-to rounding (tests/heatsim/heat/test_operators.py compares them):
+Each kernel is one pass over faces, nodes or couplings and reproduces a numpy twin to
+rounding (tests/heatsim/heat/test_operators.py and test_solves.py compare them):
 
 * ``tri_geometry``: cotangent edge weights ``w_ij = 1/2 (cot a + cot b)`` and Meyer's mixed
   Voronoi areas (reference: ``SurfaceMesh.edge_weights`` / ``control_areas``; Eq. 11,
@@ -9,30 +9,24 @@ to rounding (tests/heatsim/heat/test_operators.py compares them):
 * ``grid_geometry``: chord spacings, dual lengths ``1/2 (dV- + dV+)`` and control areas of
   Eq. 9 (reference: ``GridMesh.spacings`` / ``control_areas``);
 * ``fill_values``: ``K.data`` from the coupling weights (reference: ``np.bincount``);
-* ``max_disp2``: ``max_i |P_i - R_i|^2``;
-* ``explicit_substeps``: ``n_sub`` forward-Euler steps ``theta += g (Q - K theta)`` (Eq. 9-12).
+* ``max_disp2``: ``max_i |P_i - R_i|^2`` (twin ``max_disp2_numpy``);
+* ``explicit_substeps``: ``n_sub`` forward-Euler steps ``theta += g (Q - K theta)`` (Eq. 9-12;
+  twin ``explicit_substeps_numpy``);
+* ``sor_sweeps``: in-place Gauss-Seidel / SOR row sweeps on ``A x = b`` (reference:
+  ``heatsim.heat.relaxation.sor_sweeps_numpy``, sparse triangular solves).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-try:  # numba is a declared dependency; the numpy paths are the reference
-    from numba import njit
-except ImportError:  # pragma: no cover
-    njit = None
+from heatsim._compiled._jit import HAVE_NUMBA, jit
 
 __all__ = ["HAVE_NUMBA", "tri_geometry", "grid_geometry", "fill_values", "max_disp2",
-           "explicit_substeps"]
-
-HAVE_NUMBA = njit is not None
+           "max_disp2_numpy", "explicit_substeps", "explicit_substeps_numpy", "sor_sweeps"]
 
 
-def _jit(f):
-    return f if njit is None else njit(cache=True, nogil=True)(f)
-
-
-@_jit
+@jit
 def tri_geometry(P, faces, face_edges, n_edges, clamp):  # pragma: no cover - compiled
     """Edge weights ``(n_e,)`` and mixed control areas ``(n,)`` of a triangle net on P.
 
@@ -87,7 +81,7 @@ def tri_geometry(P, faces, face_edges, n_edges, clamp):  # pragma: no cover - co
     return w, area
 
 
-@_jit
+@jit
 def grid_geometry(P, nbrs, spacing_idx, perp_idx, perp_idx_nb, midpoint):  # pragma: no cover
     """Coupling weights ``(n_c,)`` and control areas ``(n,)`` of a grid net (Eq. 9) on P.
 
@@ -122,7 +116,7 @@ def grid_geometry(P, nbrs, spacing_idx, perp_idx, perp_idx_nb, midpoint):  # pra
     return omega, area
 
 
-@_jit
+@jit
 def fill_values(slots, factors, omega, nnz):  # pragma: no cover - compiled
     """``data[slots[s]] += factors[s] * omega[s % n_c]`` (the bincount of the numpy path)."""
     data = np.zeros(nnz)
@@ -134,7 +128,7 @@ def fill_values(slots, factors, omega, nnz):  # pragma: no cover - compiled
     return data
 
 
-@_jit
+@jit
 def max_disp2(P, R):  # pragma: no cover - compiled
     """``max_i |P_i - R_i|^2`` for ``(n, 3)`` arrays."""
     m = 0.0
@@ -148,7 +142,7 @@ def max_disp2(P, R):  # pragma: no cover - compiled
     return m
 
 
-@_jit
+@jit
 def explicit_substeps(indptr, indices, data, g, Q, theta, n_sub):  # pragma: no cover
     """``n_sub`` forward-Euler steps ``theta <- theta + g (Q - K theta)``; returns theta.
 
@@ -167,4 +161,38 @@ def explicit_substeps(indptr, indices, data, g, Q, theta, n_sub):  # pragma: no 
                 r -= data[p] * x[indices[p]]
             y[i] = x[i] + g[i] * r
         x, y = y, x
+    return x
+
+
+def max_disp2_numpy(P, R) -> float:
+    """Numpy twin of :func:`max_disp2`."""
+    d = P - R
+    return float(np.einsum("ij,ij->i", d, d).max())
+
+
+def explicit_substeps_numpy(K, g, Q, theta, n_sub):
+    """Numpy twin of :func:`explicit_substeps` (K a CSR matrix); returns the new theta."""
+    x = theta.copy()
+    for _ in range(n_sub):
+        x += g * (Q - K @ x)
+    return x
+
+
+@jit
+def sor_sweeps(indptr, indices, data, diag_pos, b, x, sweeps, omega):  # pragma: no cover
+    """``sweeps`` Gauss-Seidel (omega = 1) / SOR sweeps on ``A x = b`` in place, rows in order.
+
+    A: CSR arrays ``(indptr, indices, data)`` ``(n, n)``; diag_pos ``(n,)``: position of
+    ``A_ii`` in ``data``; b, x ``(n,)``. Returns x.
+    ``x_i <- (1 - omega) x_i + omega (b_i - sum_{j != i} A_ij x_j) / A_ii``.
+    """
+    n = x.size
+    for _ in range(sweeps):
+        for i in range(n):
+            acc = b[i]
+            for p in range(indptr[i], indptr[i + 1]):
+                j = indices[p]
+                if j != i:
+                    acc -= data[p] * x[j]
+            x[i] = (1.0 - omega) * x[i] + omega * acc / data[diag_pos[i]]
     return x

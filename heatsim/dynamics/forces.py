@@ -16,12 +16,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from heatsim._compiled import forces as compiled
 from heatsim.errors import ParameterError
-
-try:  # numba is a declared dependency; the numpy path is the reference
-    from numba import njit
-except ImportError:  # pragma: no cover
-    njit = None
 
 __all__ = [
     "edge_conductivity",
@@ -35,64 +31,13 @@ __all__ = [
     "signed_incidence",
     "spring_forces",
     "spring_stiffness_of",
+    "SpringNet",
+    "ThermalForce",
     "ThermalForceKernel",
     "BACKENDS",
 ]
 
 BACKENDS = ("numba", "numpy")
-
-
-def _fused_thermal(P, T, i, j, k, literal, w, use_w, T0, T_sat, f_max, g, K,
-                   use_kappa, kappa, X, Pt):
-    """One pass over the edges: c_e (Eq. 18), g += c_e d_e at both ends (Eq. 19, F2),
-    K += 2 |c_e| at both ends (§5). Saturation of §4 S when T_sat / f_max > 0. With
-    use_kappa, the tether kappa_n (Pt_n - X_n) is added and kappa to K (closure A)."""
-    if use_kappa:
-        for n in range(g.shape[0]):
-            kn = kappa[n]
-            g[n, 0] = kn * (Pt[n, 0] - X[n, 0])
-            g[n, 1] = kn * (Pt[n, 1] - X[n, 1])
-            g[n, 2] = kn * (Pt[n, 2] - X[n, 2])
-            K[n] = kn
-    else:
-        g[:] = 0.0
-        K[:] = 0.0
-    for e in range(i.shape[0]):
-        a = i[e]
-        b = j[e]
-        d0 = P[b, 0] - P[a, 0]
-        d1 = P[b, 1] - P[a, 1]
-        d2 = P[b, 2] - P[a, 2]
-        L2 = d0 * d0 + d1 * d1 + d2 * d2
-        Ta = T[a]
-        Tb = T[b]
-        if T_sat > 0.0:
-            Ta = T0 + min(max(Ta - T0, -T_sat), T_sat)
-            Tb = T0 + min(max(Tb - T0, -T_sat), T_sat)
-        if literal:
-            c = (k[a] * Ta - k[b] * Tb) / L2
-        else:
-            c = k[e] * (Ta - Tb) / L2
-        if use_w:
-            c *= w[e]
-        if f_max > 0.0:
-            lim = f_max / np.sqrt(L2)
-            c = min(max(c, -lim), lim)
-        f0 = c * d0
-        f1 = c * d1
-        f2 = c * d2
-        g[a, 0] += f0
-        g[a, 1] += f1
-        g[a, 2] += f2
-        g[b, 0] += f0
-        g[b, 1] += f1
-        g[b, 2] += f2
-        ac = 2.0 * abs(c)
-        K[a] += ac
-        K[b] += ac
-
-
-_fused_thermal_numba = None if njit is None else njit(cache=True, nogil=True)(_fused_thermal)
 
 
 def edge_conductivity(k, edges: np.ndarray, anisotropy: str = "conservative") -> np.ndarray:
@@ -209,15 +154,17 @@ class ThermalForceKernel:
     weights : optional (n_e,) fixed w_ij (weighted option on rest geometry); current-geometry
         weights can be passed per call.
     T_sat, f_max, T0 : saturation of closure S (None = off).
-    backend : "numba" (fused one-pass kernel, default) or "numpy" (sparse incidence product,
-        the reference); both give the same g within 1e-12 relative (tested).
+    backend : "numba" (``heatsim._compiled.forces.thermal_pass``, one pass over the edges,
+        default) or "numpy" (the functions above and the sparse incidence product: the
+        reference, i.e. the kernel's numpy twin); both give the same g within 1e-12 relative
+        (tests/heatsim/dynamics/test_forces.py).
     """
 
     def __init__(self, edges, incidence, conductivity, anisotropy="conservative",
                  weights=None, T0=0.0, T_sat=None, f_max=None, backend="numba"):
         if backend not in BACKENDS:
             raise ParameterError(f"backend: allowed values {list(BACKENDS)}; got {backend!r}")
-        if backend == "numba" and _fused_thermal_numba is None:  # pragma: no cover
+        if backend == "numba" and not compiled.HAVE_NUMBA:  # pragma: no cover
             backend = "numpy"
         self.backend = backend
         self.edges = np.ascontiguousarray(edges, dtype=np.int64)
@@ -239,24 +186,21 @@ class ThermalForceKernel:
         n = incidence.shape[0]
         self._g = np.empty((n, 3))
         self._K = np.empty(n)
-        self._k_arr = np.ascontiguousarray(np.broadcast_to(self.k, (n_e,) if
-                                           anisotropy == "conservative" else (n,)), dtype=float)
-        self._w_dummy = np.ones(1)
-        self._P_dummy = np.zeros((1, 3))
-        self._literal = anisotropy == "literal"
-        self._T0, self._T_sat, self._f_max = float(T0), float(T_sat or 0.0), float(f_max or 0.0)
+        k_arr = np.broadcast_to(self.k, (n_e,) if anisotropy == "conservative" else (n,))
+        self._net = compiled.edge_net(self.edges)
+        self._law = compiled.force_law(k_arr, anisotropy == "literal", self.weights, T0, T_sat,
+                                       f_max)
+        self._no_tether = compiled.tether_group()
 
     def _fused(self, T, P, weights, kappa=None, X=None, P_tether=None):
-        w = self.weights if weights is None else weights
-        use_kappa = kappa is not None
-        _fused_thermal_numba(P, T, self.i, self.j,
-                             self._k_arr, self._literal,
-                             self._w_dummy if w is None else w, w is not None,
-                             self._T0, self._T_sat, self._f_max, self._g, self._K, use_kappa,
-                             kappa if use_kappa else self._w_dummy,
-                             X if use_kappa else self._P_dummy,
-                             (P if P_tether is None else P_tether) if use_kappa
-                             else self._P_dummy)
+        law = self._law
+        if weights is not None:
+            k, literal, _, _, T0, T_sat, f_max = law
+            law = (k, literal, np.ascontiguousarray(weights, dtype=np.float64), True, T0, T_sat,
+                   f_max)
+        tether = (self._no_tether if kappa is None
+                  else compiled.tether_group(kappa, X, P if P_tether is None else P_tether))
+        compiled.thermal_pass(P, T, self._net, law, tether, self._g, self._K)
 
     def geometry(self, P: np.ndarray):
         """Edge vectors d = P_j - P_i and squared lengths (buffers reused)."""
@@ -299,6 +243,95 @@ class ThermalForceKernel:
         else:
             K = thermal_stiffness(self.coefficients(T, P, weights), self.incidence)
         return K if kappa is None else K + kappa
+
+
+class ThermalForce:
+    """The model's thermal force g^th (Eq. 17-19) and its stiffness bound (§5): the kernel on
+    the force geometry (the current P, or the rest X with ``geometry="rest"``) with the w_ij
+    of the weighted option (§8.15), fixed at rest or evaluated on P.
+
+    Parameters
+    ----------
+    kernel : ThermalForceKernel; X : (n, 3) rest points (m)
+    rest_geometry : evaluate Eq. 18 on X (heat and forces on the rest geometry)
+    rest_weights : (n_e,) w_ij at rest, or None (unweighted, Eq. 19 as printed)
+    weights_of : callable P -> (n_e,) w_ij on P (the mesh's ``edge_weights``), or None
+    """
+
+    def __init__(self, kernel: ThermalForceKernel, X, rest_geometry: bool, rest_weights=None,
+                 weights_of=None):
+        self.kernel = kernel
+        self.X = X
+        self.rest_geometry = bool(rest_geometry)
+        self.rest_weights = rest_weights
+        self._weights_of = weights_of
+
+    @property
+    def edges(self) -> np.ndarray:
+        """(n_e, 2) int64 edges of the net."""
+        return self.kernel.edges
+
+    @property
+    def incidence(self) -> sp.csr_matrix:
+        """(n, n_e) unsigned node-edge incidence."""
+        return self.kernel.incidence
+
+    def geometry(self, P):
+        """The positions Eq. 18 is evaluated on: X (rest geometry) or P."""
+        return self.X if self.rest_geometry else P
+
+    def weights_at(self, P):
+        """w_ij for the weighted option (§8.15): fixed at rest, or on the current P; None when
+        unweighted."""
+        if self.rest_weights is None:
+            return None
+        if self.rest_geometry or P is self.X:
+            return self.rest_weights
+        return np.asarray(self._weights_of(P))
+
+    def __call__(self, P, T, kappa=None) -> np.ndarray:
+        """g^th (n, 3) on P (N); with ``kappa`` (n,) the tether kappa (P - X) of closure A
+        (on the current P) is added in the same pass."""
+        Pg = self.geometry(P)
+        if kappa is None:
+            return self.kernel(T, Pg, self.weights_at(Pg))
+        return self.kernel(T, Pg, self.weights_at(Pg), kappa=kappa, X=self.X, P_tether=P)
+
+    def stiffness(self, P, T) -> np.ndarray:
+        """Per-node bound 2 sum_j |c_ij| (N/m) on the force geometry, shape (n,)."""
+        Pg = self.geometry(P)
+        return self.kernel.stiffness(T, Pg, self.weights_at(Pg))
+
+
+class SpringNet:
+    """Edge springs on the heat net (closures E and M, MODEL_SPEC §4 E): the one set-up of the
+    signed incidence D, the rest lengths L0 and the per-node stiffness bound K_s.
+
+    Parameters
+    ----------
+    edges : (n_e, 2) int64; incidence : CSR (n, n_e) of ones; X : (n, 3) rest points (m);
+    k_s : spring stiffness (N/m, `spring_stiffness_of`).
+
+    Attributes
+    ----------
+    D : signed incidence (n, n_e); L0 : (n_e,) rest lengths (m); K_s : (n,) = 2 k_s deg_i
+    (N/m), the Gershgorin bound of the spring Jacobian (§5).
+    """
+
+    def __init__(self, edges, incidence, X, k_s: float):
+        self.edges = np.asarray(edges)
+        self.k_s = float(k_s)
+        self._i, self._j = self.edges[:, 0], self.edges[:, 1]
+        self.D = signed_incidence(self.edges, len(X))
+        d0 = X[self._j] - X[self._i]
+        self.L0 = np.sqrt(np.einsum("ij,ij->i", d0, d0))
+        self.K_s = 2.0 * self.k_s * np.asarray(incidence.sum(axis=1)).ravel()
+
+    def forces(self, P) -> np.ndarray:
+        """g_i = -sum_j k_s (L_ij - L0_ij) e_ij on positions P (n, 3); returns (n, 3) (N)."""
+        d = P[self._j] - P[self._i]
+        L = np.sqrt(np.einsum("ij,ij->i", d, d))
+        return spring_forces(d, L, self.L0, self.k_s, self.D)
 
 
 def spring_stiffness_of(params) -> float:

@@ -20,6 +20,7 @@ __all__ = [
     "source_magnitude",
     "signed_source",
     "is_compressive",
+    "ContactSource",
     "SOURCE_LAWS",
     "SIGNS",
 ]
@@ -87,3 +88,61 @@ def signed_source(magnitude: float, sign: str, compressive: bool) -> float:
     if sign == "literal":
         return magnitude if compressive else -magnitude
     raise ParameterError(f"sign: allowed values {list(SIGNS)} (MODEL_SPEC §8.10); got {sign!r}")
+
+
+class ContactSource:
+    """q_c at the contact node for a contact force F (Eq. 4-8; §4, §8.7-10): the options
+    ``source`` (law) and ``sign`` bound to one contact.
+
+    Parameters
+    ----------
+    law : "hooke" | "self_consistent" | "energy"; sign : "work" | "literal"
+    A_c : loaded area (m^2); K_H : punch stiffness (N/m)
+    contact : the contact node c; X_c : (3,) its rest position (m); n_c : (3,) its rest normal
+    young : E (Pa); thickness : h (m) of the Eq. 5 source
+
+    ``source(F_vec, F_mag, P)`` is cached on the force vector for the laws that do not depend
+    on the state (a constant load costs nothing per step).
+    """
+
+    def __init__(self, law: str, sign: str, A_c: float, K_H: float, contact: int, X_c, n_c,
+                 young: float, thickness: float):
+        self.law, self.sign = law, sign
+        self.contact = int(contact)
+        self.A_c, self.K_H = float(A_c), float(K_H)
+        self.X_c = np.asarray(X_c, dtype=float)
+        self.n_c = np.asarray(n_c, dtype=float)
+        self.young, self.thickness = young, thickness
+        self._key, self._val = None, 0.0
+
+    def displacement(self, F_mag: float) -> float:
+        """S_H = |F| / K_H (m), the contact displacement of Eq. 6-8 (§4 A)."""
+        return F_mag / self.K_H
+
+    def __call__(self, F_vec, F_mag: float, P) -> float:
+        """q_c (per area) for the contact force F_vec (3,) with |F| = F_mag on positions P."""
+        if F_mag == 0.0:
+            return 0.0
+        state_free = self.law != "self_consistent"
+        if state_free:
+            key = (F_vec[0], F_vec[1], F_vec[2])
+            if key == self._key:
+                return self._val
+            self._key = None
+        F_hat = F_vec / F_mag
+        S = None
+        if not state_free:
+            S = float(np.dot(P[self.contact] - self.X_c, F_hat))
+        mag = source_magnitude(self.law, F_mag, self.A_c, self.K_H, S_contact=S,
+                               young=self.young, thickness=self.thickness)
+        q = signed_source(mag, self.sign, is_compressive(F_hat, self.n_c))
+        if state_free:
+            self._key, self._val = key, q
+        return q
+
+    def estimate(self, F_vec, F_mag: float) -> float:
+        """q_c for the time-step bound (§5): the Hooke value when the law depends on the state
+        (self-consistent), else the source of F on the rest geometry."""
+        if self.law == "self_consistent":
+            return source_magnitude("hooke", F_mag, self.A_c, self.K_H)
+        return self(F_vec, F_mag, None)

@@ -4,26 +4,44 @@ from __future__ import annotations
 
 import numpy as np
 
+from heatsim.heat.base import HeatSolve
+
 __all__ = ["NullHeatSolve"]
 
 
-class NullHeatSolve:
-    """A heat solve that does nothing: T = T0 everywhere (the HeatSolve protocol of
-    docs/CONTRACT.md), for closures that declare ``uses_heat = False``."""
+class NullHeatSolve(HeatSolve):
+    """A heat solve that does nothing: T = T0 everywhere (the `HeatSolve` protocol of
+    docs/CONTRACT.md), for closures that declare ``uses_heat = False``. Not fused
+    (``fused_form = None``): such closures are stepped by the model's reference stepper.
+
+    Parameters
+    ----------
+    n : number of nodes; T0 : the constant temperature (K)
+    """
+
+    kind = "none"
 
     def __init__(self, n: int, T0: float = 0.0):
         self.n = int(n)
         self.T0 = float(T0)
-        self.T = np.full(self.n, self.T0)
+        self._T = np.full(self.n, self.T0)
         self.stats = {"steps": 0}
 
+    @property
+    def T(self) -> np.ndarray:
+        """The field ``(n,)`` (K): T0 unless `reset` set another."""
+        return self._T
+
     def reset(self, T=None):
-        self.T = np.full(self.n, self.T0) if T is None else np.array(T, dtype=float)
+        """T0 everywhere (or the given T ``(n,)``); the step count restarts."""
+        self._T = np.full(self.n, self.T0) if T is None else np.array(T, dtype=float)
         self.stats = {"steps": 0}
 
     def advance(self, P, q, dt):
+        """Count a step; the field does not change. Returns T ``(n,)``."""
         self.stats["steps"] += 1
-        return self.T
+        return self._T
 
-    def explicit_bound(self, P) -> float:
+    def explicit_bound(self, P=None) -> float:
+        """inf: nothing to keep stable."""
         return float("inf")

@@ -19,14 +19,11 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve_triangular
 
+from heatsim._compiled import heat as heat_kernels
+
 __all__ = ["jacobi_sweeps", "sor_sweeps_numpy", "sor_sweeps_numba", "RELAXATION_METHODS"]
 
 RELAXATION_METHODS = ("jacobi", "gauss_seidel")
-
-try:  # numba is a declared dependency; the numpy path is the reference
-    from numba import njit
-except ImportError:  # pragma: no cover
-    njit = None
 
 
 def jacobi_sweeps(A, diag, b, x, sweeps, omega=1.0):
@@ -58,26 +55,11 @@ def sor_sweeps_numpy(A, diag_pos, b, x, sweeps, omega=1.0):
     return x
 
 
-if njit is not None:
-
-    @njit(cache=False, nogil=True)
-    def _sor_kernel(indptr, indices, data, diag_pos, b, x, sweeps, omega):  # pragma: no cover
-        n = x.size
-        for _ in range(sweeps):
-            for i in range(n):
-                acc = b[i]
-                for p in range(indptr[i], indptr[i + 1]):
-                    j = indices[p]
-                    if j != i:
-                        acc -= data[p] * x[j]
-                x[i] = (1.0 - omega) * x[i] + omega * acc / data[diag_pos[i]]
-        return x
-
-
 def sor_sweeps_numba(A, diag_pos, b, x, sweeps, omega=1.0):
-    """Same iterates as :func:`sor_sweeps_numpy`, by an in-place compiled row sweep."""
-    if njit is None:  # pragma: no cover
+    """Same iterates as :func:`sor_sweeps_numpy`, by the in-place compiled row sweep
+    ``heatsim._compiled.heat.sor_sweeps``."""
+    if not heat_kernels.HAVE_NUMBA:  # pragma: no cover
         return sor_sweeps_numpy(A, diag_pos, b, x, sweeps, omega)
     x = np.array(x, dtype=np.float64, copy=True)
-    return _sor_kernel(A.indptr, A.indices, A.data, diag_pos, np.asarray(b, dtype=np.float64),
-                       x, int(sweeps), float(omega))
+    return heat_kernels.sor_sweeps(A.indptr, A.indices, A.data, diag_pos,
+                                   np.asarray(b, dtype=np.float64), x, int(sweeps), float(omega))

@@ -13,20 +13,32 @@ reused, **an approximation** (MODEL_SPEC §5 "re-solve T once any node has moved
 0.05 L_min"; here the brief's mean edge length). ``refresh_tol=0`` re-assembles whenever P
 changes at all. ``geometry="rest"`` assembles once on the rest points and ignores P.
 
-The protocol (docs/CONTRACT.md): ``.reset(T=None)``, ``.advance(P, q, dt) -> T (n,)``, ``.T``,
-``.stats`` (steps, assemblies, factorisations, reuses, sweeps, substeps), ``.explicit_bound(P)``.
+The protocol (``heatsim.heat.base.HeatSolve``, docs/CONTRACT.md): ``.reset(T=None)``,
+``.advance(P, q, dt) -> T (n,)``, ``.T``, ``.stats`` (steps, assemblies, factorisations,
+reuses, sweeps, substeps), ``.explicit_bound(P)``, ``.fused_form``; the assembled solves add
+the operator seam of ``heatsim.heat.base.AssembledHeatSolve``.
+
+Options: every kind takes `COMMON_OPTIONS`; `KIND_OPTIONS` lists the kind-specific ones;
+`split_heat_options` splits a mapping into the two.
 """
 
 from __future__ import annotations
 
 import math
+from types import MappingProxyType
 
 import numpy as np
 import scipy.sparse as sp
 
 from heatsim._compiled import heat as heat_kernels
 from heatsim.errors import ParameterError, TimeStepError
-from heatsim.heat.base import DEFAULT_REFRESH_TOL, DEFAULT_SAFETY, HeatSolve
+from heatsim.heat.base import (
+    DEFAULT_REFRESH_TOL,
+    DEFAULT_SAFETY,
+    AssembledHeatSolve,
+    HeatOperatorView,
+    HeatSolve,
+)
 from heatsim.heat.relaxation import (
     RELAXATION_METHODS,
     jacobi_sweeps,
@@ -36,7 +48,12 @@ from heatsim.heat.relaxation import (
 
 __all__ = [
     "HEAT_SOLVE_KINDS",
+    "COMMON_OPTIONS",
+    "KIND_OPTIONS",
+    "split_heat_options",
     "HeatSolve",
+    "AssembledHeatSolve",
+    "HeatOperatorView",
     "SteadyHeatSolve",
     "ImplicitHeatSolve",
     "ExplicitHeatSolve",
@@ -44,7 +61,8 @@ __all__ = [
     "make_heat_solve",
 ]
 
-class SteadyHeatSolve(HeatSolve):
+
+class SteadyHeatSolve(AssembledHeatSolve):
     """Steady state ``K_II theta_I = Q_I`` by sparse direct solve (MODEL_SPEC §4 A, §8 item 5).
 
     The factorisation (splu; symmetric ordering on triangle nets with isotropic/conservative
@@ -53,6 +71,7 @@ class SteadyHeatSolve(HeatSolve):
     """
 
     kind = "steady"
+    fused_form = "steady"
     default_refresh_tol = DEFAULT_REFRESH_TOL
 
     def __init__(self, *args, **kw):
@@ -62,6 +81,42 @@ class SteadyHeatSolve(HeatSolve):
         self._unit = (None, -1, None)  # (node, version, K_II^-1 A_node e_node)
         self.stats["unit_solves"] = 0
 
+    def _factorised(self, P):
+        """Refresh on P and (re)factorise K_II for a new geometry version, else count a reuse."""
+        self._update_geometry(P)
+        if self._lu_version != self._version:
+            self._lu = self._factor()
+            self._lu_version = self._version
+        else:
+            self.stats["reuses"] += 1
+
+    def _unit_for(self, c: int) -> np.ndarray:
+        node, version, u = self._unit
+        if node != c or version != self._version:
+            e = np.zeros(self.n)
+            e[c] = 1.0
+            u = np.zeros(self.n)
+            u[self._free] = self._lu.solve(self._source(e)[self._free])
+            self._unit = (c, self._version, u)
+            self.stats["unit_solves"] += 1
+        return u
+
+    def unit_response(self, node: int, P=None) -> np.ndarray:
+        """The steady unit response ``u`` ``(n,)`` (K per W/m^2) of a unit source at `node`:
+        ``K_II u_I = A_node e_node``, u = 0 on the supports, on the geometry of P (refreshed as
+        `advance` does; the factorisation is reused). The field itself is not changed.
+
+        For a point source theta = q u (Eq. 4: only q_c != 0); the solve's own array, do not
+        write into it.
+        """
+        self._factorised(P)
+        return self._unit_for(int(node))
+
+    def record_steps(self, n_steps: int, n_sub: int = 1) -> None:
+        """Steps of the fused kernel (theta = q_c u): each counts as a step and a reuse."""
+        self.stats["steps"] += n_steps
+        self.stats["reuses"] += n_steps
+
     def advance(self, P, q, dt=None):
         """Solve for the steady field on P with source q (per area); returns T ``(n,)``.
 
@@ -69,25 +124,12 @@ class SteadyHeatSolve(HeatSolve):
         theta = q_c u with the unit response u = K_II^{-1} A_c e_c solved once per geometry
         version (``stats["unit_solves"]``).
         """
-        self._update_geometry(P)
-        if self._lu_version != self._version:
-            self._lu = self._factor()
-            self._lu_version = self._version
-        else:
-            self.stats["reuses"] += 1
+        self._factorised(P)
         q = np.asarray(q, dtype=np.float64)
         nz = np.flatnonzero(q) if q.ndim else None
         if nz is not None and nz.size == 1:
             c = int(nz[0])
-            node, version, u = self._unit
-            if node != c or version != self._version:
-                e = np.zeros(self.n)
-                e[c] = 1.0
-                u = np.zeros(self.n)
-                u[self._free] = self._lu.solve(self._source(e)[self._free])
-                self._unit = (c, self._version, u)
-                self.stats["unit_solves"] += 1
-            self._theta = q[c] * u
+            self._theta = q[c] * self._unit_for(c)
             self.stats["steps"] += 1
             return self.T
         Q = self._source(q)
@@ -98,7 +140,7 @@ class SteadyHeatSolve(HeatSolve):
         return self.T
 
 
-class ImplicitHeatSolve(HeatSolve):
+class ImplicitHeatSolve(AssembledHeatSolve):
     """Backward Euler ``(C_I/dt + K_II) theta^{n+1} = C_I theta^n / dt + Q_I`` (MODEL_SPEC §4).
 
     Unconditionally stable; the factorisation is cached per (geometry version, dt).
@@ -133,7 +175,7 @@ class ImplicitHeatSolve(HeatSolve):
         return self.T
 
 
-class ExplicitHeatSolve(HeatSolve):
+class ExplicitHeatSolve(AssembledHeatSolve):
     """Forward Euler exactly as Eq. 9-12, sub-stepped to the stable bound (MODEL_SPEC §5).
 
     ``theta <- theta + h/C (Q - K theta)`` on the free nodes with the geometry of the start
@@ -146,6 +188,7 @@ class ExplicitHeatSolve(HeatSolve):
     """
 
     kind = "explicit"
+    fused_form = "explicit"
     default_refresh_tol = DEFAULT_REFRESH_TOL
 
     def __init__(self, *args, safety=DEFAULT_SAFETY, on_large_dt="substep", **kw):
@@ -172,12 +215,10 @@ class ExplicitHeatSolve(HeatSolve):
             self._bound_version = self._version
         return self._bound
 
-    def advance(self, P, q, dt):
-        """Advance by dt (s) with source q (per area); returns T ``(n,)``."""
-        dt = float(dt)
-        if not (dt > 0.0 and math.isfinite(dt)):
-            raise ParameterError(f"dt: must be finite and > 0, got {dt!r}")
-        self._update_geometry(P)
+    def substeps_for(self, dt: float) -> int:
+        """Sub-steps of a step dt (s) on the current operator: 1, or
+        ``ceil(dt / (safety * bound))`` above the bound with ``on_large_dt="substep"``; raises
+        TimeStepError (naming the node, C and K_ii) with ``"raise"``; 1 with ``"allow"``."""
         bound, node = self._current_bound()
         h_max = self.safety * bound
         n_sub = 1
@@ -189,25 +230,36 @@ class ExplicitHeatSolve(HeatSolve):
                     f"{self._K.data[self._asm.diag_slot[node]]:g}; MODEL_SPEC §5)")
             if self.on_large_dt == "substep":
                 n_sub = math.ceil(dt / h_max)
+        return n_sub
+
+    def record_steps(self, n_steps: int, n_sub: int = 1) -> None:
+        """Steps of the fused kernel, each of ``n_sub`` sub-steps."""
+        self.stats["steps"] += n_steps
+        self.stats["substeps"] += n_steps * n_sub
+
+    def advance(self, P, q, dt):
+        """Advance by dt (s) with source q (per area); returns T ``(n,)``."""
+        dt = float(dt)
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ParameterError(f"dt: must be finite and > 0, got {dt!r}")
+        self._update_geometry(P)
+        n_sub = self.substeps_for(dt)
         h = dt / n_sub
         Q = self._source(q)
         g = (h * self._free_f) / self._C
         K = self._K
         if self.backend == "numba":
-            theta = heat_kernels.explicit_substeps(K.indptr, K.indices, K.data, g,
-                                                   Q,
+            theta = heat_kernels.explicit_substeps(K.indptr, K.indices, K.data, g, Q,
                                                    self._theta, n_sub)
         else:
-            theta = self._theta.copy()
-            for _ in range(n_sub):
-                theta += g * (Q - K @ theta)
+            theta = heat_kernels.explicit_substeps_numpy(K, g, Q, self._theta, n_sub)
         self._theta = theta
         self.stats["substeps"] += n_sub
         self.stats["steps"] += 1
         return self.T
 
 
-class RelaxationHeatSolve(HeatSolve):
+class RelaxationHeatSolve(AssembledHeatSolve):
     """A fixed number of relaxation sweeps toward the steady field per step (O(N) per step).
 
     Options: ``sweeps`` (int >= 1, default 1), ``method`` "jacobi" (vectorised) |
@@ -234,6 +286,16 @@ class RelaxationHeatSolve(HeatSolve):
         super().__init__(*args, **kw)
         self.sweeps, self.method, self.omega = int(sweeps), method, omega
         self._sub_version = -1
+
+    @property
+    def fused_form(self) -> str:
+        """The fused kernel's heat phase: the relaxation method ("jacobi" | "gauss_seidel")."""
+        return self.method
+
+    def record_steps(self, n_steps: int, n_sub: int = 1) -> None:
+        """Steps of the fused kernel, each of ``sweeps`` sweeps."""
+        self.stats["steps"] += n_steps
+        self.stats["sweeps"] += n_steps * self.sweeps
 
     def _system(self):
         """CSR ``K_II`` (fixed pattern, values refreshed per geometry version) and its diagonal."""
@@ -280,13 +342,34 @@ HEAT_SOLVE_KINDS = {
     "relaxation": RelaxationHeatSolve,
 }
 
-_COMMON_OPTIONS = ("weights", "refresh_tol", "backend", "grid_form")
-_KIND_OPTIONS = {
+#: options every heat solve takes (``make_heat_solve`` keyword options)
+COMMON_OPTIONS = ("weights", "refresh_tol", "backend", "grid_form")
+#: kind-specific options of ``make_heat_solve``
+KIND_OPTIONS = MappingProxyType({
     "steady": (),
     "implicit": (),
     "explicit": ("safety", "on_large_dt"),
     "relaxation": ("sweeps", "method", "omega"),
-}
+})
+
+
+def split_heat_options(kind: str, options) -> tuple[dict, dict]:
+    """Split a mapping of ``make_heat_solve`` options into ``(common, kind_specific)``.
+
+    common: the `COMMON_OPTIONS` present (valid for every kind, e.g. for a steady probe solve);
+    kind_specific: the options of `KIND_OPTIONS[kind]` present. Raises ParameterError naming
+    the first option that is neither (allowed values listed).
+    """
+    if kind not in HEAT_SOLVE_KINDS:
+        raise ParameterError(f"kind: expected one of {tuple(HEAT_SOLVE_KINDS)}, got {kind!r}")
+    own = KIND_OPTIONS[kind]
+    allowed = COMMON_OPTIONS + own
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise ParameterError(
+            f"{unknown[0]}: not an option of the {kind!r} heat solve (allowed: {allowed})")
+    return ({k: v for k, v in options.items() if k in COMMON_OPTIONS},
+            {k: v for k, v in options.items() if k in own})
 
 
 def make_heat_solve(kind, mesh, conductivity, capacity, supports, T0=0.0,
@@ -303,20 +386,16 @@ def make_heat_solve(kind, mesh, conductivity, capacity, supports, T0=0.0,
     T0 : boundary temperature; 0 required for ``anisotropy="literal"``
     anisotropy : "isotropic" | "conservative" | "literal"
     geometry : "current" | "rest"
-    kind_options : ``weights`` ("cotan" | "clamped"), ``refresh_tol``, ``backend``
-        ("numba" | "numpy"), ``grid_form`` ("printed" | "midpoint", grid nets) (all kinds);
-        explicit: ``safety``, ``on_large_dt``; relaxation: ``sweeps``, ``method``, ``omega``.
+    kind_options : `COMMON_OPTIONS` ``weights`` ("cotan" | "clamped"), ``refresh_tol``,
+        ``backend`` ("numba" | "numpy"), ``grid_form`` ("printed" | "midpoint", grid nets);
+        `KIND_OPTIONS`: explicit ``safety``, ``on_large_dt``; relaxation ``sweeps``,
+        ``method``, ``omega``.
 
     Returns
     -------
-    HeatSolve with ``.reset``, ``.advance(P, q, dt)``, ``.T``, ``.stats``, ``.explicit_bound``.
+    AssembledHeatSolve (the HeatSolve protocol: ``.reset``, ``.advance(P, q, dt)``, ``.T``,
+    ``.stats``, ``.explicit_bound``, ``.fused_form``; plus ``.operator``, ``.refresh``, ...).
     """
-    if kind not in HEAT_SOLVE_KINDS:
-        raise ParameterError(f"kind: expected one of {tuple(HEAT_SOLVE_KINDS)}, got {kind!r}")
-    allowed = _COMMON_OPTIONS + _KIND_OPTIONS[kind]
-    unknown = sorted(set(kind_options) - set(allowed))
-    if unknown:
-        raise ParameterError(
-            f"{unknown[0]}: not an option of the {kind!r} heat solve (allowed: {allowed})")
+    split_heat_options(kind, kind_options)  # validates the kind and every option name
     return HEAT_SOLVE_KINDS[kind](mesh, conductivity, capacity, supports, T0=T0,
                                   anisotropy=anisotropy, geometry=geometry, **kind_options)

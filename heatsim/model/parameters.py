@@ -234,13 +234,16 @@ class ModelOptions:
             if not any(v is a or (type(v) is type(a) and v == a) for a in allowed):
                 raise ParameterError(
                     f"{key}: allowed values {list(allowed)} (MODEL_SPEC {section}); got {v!r}")
-        if self.closure == "W" and self.heat == "steady":
+        closure = CLOSURES[self.closure]  # the closure declares what it combines with
+        if closure.transient_heat_only and self.heat == "steady":
             raise ParameterError(
-                "heat: closure W needs a transient heat solve, allowed values "
-                "['implicit', 'explicit', 'relaxation'] (MODEL_SPEC §4 W); got 'steady'")
-        if self.saturation and self.closure not in ("A", "T"):
+                f"heat: closure {self.closure} needs a transient heat solve, allowed values "
+                f"['implicit', 'explicit', 'relaxation'] (MODEL_SPEC §4 {self.closure}); "
+                f"got 'steady'")
+        if self.saturation and not closure.saturation:
+            allowed = sorted(k for k, cls in CLOSURES.items() if cls.saturation)
             raise ParameterError(
-                f"closure: saturation S combines with ['A', 'T'] (MODEL_SPEC §4 S); "
+                f"closure: saturation S combines with {allowed} (MODEL_SPEC §4 S); "
                 f"got {self.closure!r}")
         if self.dt is not None:
             dt = float(self.dt)
@@ -269,10 +272,13 @@ class ModelOptions:
 
     @property
     def heat_kind(self) -> str:
-        """The heat solve actually used (resolves heat=None by the closure, §4)."""
+        """The heat solve actually used (heat=None: the closure's ``default_heat``, §4:
+        steady; implicit for W)."""
         if self.heat is not None:
             return self.heat
-        return "implicit" if self.closure == "W" else "steady"
+        from heatsim.dynamics.closures import CLOSURES
+
+        return CLOSURES[self.closure].default_heat
 
     def with_values(self, **changes) -> ModelOptions:
         """A copy with some options changed (validated again)."""

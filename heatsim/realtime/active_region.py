@@ -23,7 +23,7 @@ The steady heat solve is not supported: its point-source field is global (the lo
 Green's function of §4 T), so there is no local region to keep.
 
 Stepping goes through `heatsim.realtime.fused.FusedStepper.set_region` (closures L and A, heat
-relaxation / explicit); the state lives in the model's own arrays, so the model's positions,
+relaxation / explicit); the state is the model's own `ModelState`, so the model's positions,
 temperature and reaction read as for a full run.
 """
 
@@ -141,30 +141,27 @@ class ActiveRegion:
         return int(self.region.sum())
 
     def rings_per_step(self, dt: float) -> int:
-        """Rings the heat front can cross in one step (Jacobi sweeps / explicit sub-steps)."""
-        st = self.stepper
-        if st.mode == 0:
-            return st.sweeps
-        if st.mode == 2:
-            return st._heat_arrays(dt)[1]
-        return self.halo  # Gauss-Seidel sweeps in node order: check every step
+        """Rings the heat front can cross in one step (Jacobi sweeps / explicit sub-steps);
+        Gauss-Seidel sweeps in node order reach any distance: the halo (check every step)."""
+        return self.stepper.rings_per_step(dt) or self.halo
 
     def needs_growth(self) -> bool:
         """The growth test on the band and the ghost ring (see the module docstring)."""
         m = self.model
+        st = m.state
         self.stats["checks"] += 1
         r = np.flatnonzero(self.region)
-        dT = np.abs(m.T[r] - m.params.T0)
-        g2 = np.einsum("ij,ij->i", m.g[r], m.g[r])
-        v2 = m._v2[r]
+        dT = np.abs(st.T[r] - m.params.T0)
+        g2 = np.einsum("ij,ij->i", st.g[r], st.g[r])
+        v2 = st.v2[r]
         tT, tg, tv = (self.tol * float(dT.max()), self.tol * math.sqrt(float(g2.max())),
                       self.tol * math.sqrt(float(v2.max())))
         b, gh = self.band, self.ghost
-        if b.size and (np.abs(m.T[b] - m.params.T0).max() > tT
-                       or math.sqrt(float(np.einsum("ij,ij->i", m.g[b], m.g[b]).max())) > tg
-                       or math.sqrt(float(m._v2[b].max())) > tv):
+        if b.size and (np.abs(st.T[b] - m.params.T0).max() > tT
+                       or math.sqrt(float(np.einsum("ij,ij->i", st.g[b], st.g[b]).max())) > tg
+                       or math.sqrt(float(st.v2[b].max())) > tv):
             return True
-        if gh.size and math.sqrt(float(np.einsum("ij,ij->i", m.g[gh], m.g[gh]).max())) > tg:
+        if gh.size and math.sqrt(float(np.einsum("ij,ij->i", st.g[gh], st.g[gh]).max())) > tg:
             return True
         return False
 

@@ -27,7 +27,8 @@ import time
 import numpy as np
 
 from heatsim.errors import ParameterError, StabilityError
-from heatsim.realtime.fused import FusedStepper, inverted_face
+from heatsim._compiled.guards import inverted_face
+from heatsim.realtime.fused import FusedStepper
 
 __all__ = ["HapticSession", "HapticInterface"]
 
@@ -103,7 +104,7 @@ class HapticSession:
         for k in range(n_sub):
             target = p_old + ((k + 1) / n_sub) * (p_new - p_old)
             if self.stepper is not None:
-                vel = (target - m.P[c]) / h
+                vel = (target - m.state.P[c]) / h
                 reaction = self.stepper.advance(K_H * (target - self.X_c), h, target=target,
                                                 target_velocity=vel)
             else:
@@ -112,7 +113,7 @@ class HapticSession:
         self.n_updates += 1
         if (self.inversion_every and self._faces is not None
                 and self.n_updates % self.inversion_every == 0):
-            f = inverted_face(m.P, self._faces, self._n0, self._backend)
+            f = inverted_face(m.state.P, self._faces, self._n0, self._backend)
             if f >= 0:
                 raise StabilityError(
                     f"face {f} (nodes {self._faces[f].tolist()}) inverted at update "

@@ -10,3 +10,4 @@ class Literal(Closure):
     """L: g = g^th only (Eq. 19-20); no static equilibrium (§3 F3); drift is detected."""
 
     restoring = False
+    fused_form = "thermal"

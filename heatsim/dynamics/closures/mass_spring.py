@@ -17,8 +17,9 @@ tether, a pure mass-spring model). No heat source: ``source`` returns 0 and the 
 Because it is a closure in ``heatsim.dynamics.closures.CLOSURES``, the baseline runs through the same
 ``HeatAnalogyModel`` with the same supports (pinned), load protocols (force control at the
 contact), integrators and automatic time step (§5, K_i = kappa_i + 2 sum_j k_s). The heat solve
-is irrelevant to it: `heatsim.model.mass_spring.mass_spring_model` passes a `heatsim.heat.null.NullHeatSolve` (constant T0, no
-work), so a step costs only the spring forces and the update.
+is irrelevant to it: `heatsim.model.mass_spring.mass_spring_model` passes a
+`heatsim.heat.null.NullHeatSolve` (constant T0, no work), so a step costs only the spring forces
+and the update.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from heatsim.dynamics.closures.base import Closure, register
-from heatsim.dynamics.forces import signed_incidence, spring_forces, spring_stiffness_of
+from heatsim.dynamics.forces import SpringNet, spring_stiffness_of
 
 __all__ = ["MassSpring"]
 
@@ -38,19 +39,13 @@ class MassSpring(Closure):
     uses_heat = False
     restoring = True
 
-    def __init__(self, model):
-        super().__init__(model)
-        p = model.params
-        self.k_s = spring_stiffness_of(p)
-        self.tether = p.K_c is not None
-        edges = np.asarray(model.kernel.edges)
-        self._i, self._j = edges[:, 0], edges[:, 1]
-        self.D = signed_incidence(edges, len(model.X))
-        d0 = model.X[self._j] - model.X[self._i]
-        self.L0 = np.sqrt(np.einsum("ij,ij->i", d0, d0))
-        degree = np.asarray(model.kernel.incidence.sum(axis=1)).ravel()
-        self.K_s = 2.0 * self.k_s * degree
-        self._zero = np.zeros_like(model.X)
+    def __init__(self, ctx):
+        super().__init__(ctx)
+        self.springs = SpringNet(ctx.edges, ctx.incidence, ctx.X, spring_stiffness_of(ctx.params))
+        self.k_s, self.D, self.L0, self.K_s = (self.springs.k_s, self.springs.D,
+                                               self.springs.L0, self.springs.K_s)
+        self.tether = ctx.params.K_c is not None
+        self._zero = np.zeros_like(ctx.X)
 
     def source(self, F_vec, F_mag, P, V) -> float:
         return 0.0
@@ -59,19 +54,17 @@ class MassSpring(Closure):
         return self._zero.copy()
 
     def thermal_stiffness(self, P, T):
-        return np.zeros(len(self.model.X))
+        return np.zeros(len(self.ctx.X))
 
     def internal_force(self, P, V, T):
-        d = P[self._j] - P[self._i]
-        L = np.sqrt(np.einsum("ij,ij->i", d, d))
-        g = spring_forces(d, L, self.L0, self.k_s, self.D)
+        g = self.springs.forces(P)
         if self.tether:
-            m = self.model
-            g += m.kappa[:, None] * (P - m.X)
+            ctx = self.ctx
+            g += ctx.kappa[:, None] * (P - ctx.X)
         return g
 
     def stiffness(self, P, T):
         K = self.K_s.copy()
         if self.tether:
-            K += self.model.kappa
+            K += self.ctx.kappa
         return K

@@ -2,32 +2,23 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from heatsim.dynamics.closures.base import Closure, register
-from heatsim.dynamics.forces import signed_incidence, spring_forces, spring_stiffness_of
+from heatsim.dynamics.forces import SpringNet, spring_stiffness_of
 
 
 @register("E")
 class EdgeSprings(Closure):
     """E: g = g^th - sum_j k_s (L_ij - L0_ij) e_ij (§4 E), the mass-spring comparison."""
 
-    def __init__(self, model):
-        super().__init__(model)
-        p = model.params
-        self.k_s = spring_stiffness_of(p)
-        edges = model.kernel.edges
-        self.D = signed_incidence(edges, len(model.X))
-        d0 = model.X[edges[:, 1]] - model.X[edges[:, 0]]
-        self.L0 = np.sqrt(np.einsum("ij,ij->i", d0, d0))
-        self.K_s = 2.0 * self.k_s * np.asarray(model.kernel.incidence.sum(axis=1)).ravel()
+    def __init__(self, ctx):
+        super().__init__(ctx)
+        self.springs = SpringNet(ctx.edges, ctx.incidence, ctx.X, spring_stiffness_of(ctx.params))
+        self.k_s, self.D, self.L0, self.K_s = (self.springs.k_s, self.springs.D,
+                                               self.springs.L0, self.springs.K_s)
 
     def internal_force(self, P, V, T):
         g = self.thermal(P, T)
-        edges = self.model.kernel.edges
-        d = P[edges[:, 1]] - P[edges[:, 0]]
-        L = np.sqrt(np.einsum("ij,ij->i", d, d))
-        g += spring_forces(d, L, self.L0, self.k_s, self.D)
+        g += self.springs.forces(P)
         return g
 
     def stiffness(self, P, T):

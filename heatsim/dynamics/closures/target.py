@@ -20,42 +20,47 @@ class TargetDisplacement(Closure):
 
     rest_geometry = True
     kinematic_contact = True
+    saturation = True
 
-    def __init__(self, model):
-        super().__init__(model)
+    def __init__(self, ctx):
+        super().__init__(ctx)
         self._S = 0.0
         self._dir = np.zeros(3)
 
     def contact_target(self, F_vec, F_mag):
-        m = self.model
+        ctx = self.ctx
         if F_mag == 0.0:
             self._S, self._dir = 0.0, np.zeros(3)
-            return m.X[m.contact].copy()
+            return ctx.X[ctx.contact].copy()
         self._dir = F_vec / F_mag
-        self._S = m.contact_displacement_magnitude(F_mag)
-        return m.X[m.contact] + self._S * self._dir
+        self._S = ctx.source.displacement(F_mag)
+        return ctx.X[ctx.contact] + self._S * self._dir
 
     def targets(self, T):
-        m = self.model
-        T0 = m.params.T0
-        if m.params.T_sat is not None:
-            T = saturate_temperature(T, T0, m.params.T_sat)
-        dTc = T[m.contact] - T0
+        ctx = self.ctx
+        T0 = ctx.params.T0
+        if ctx.params.T_sat is not None:
+            T = saturate_temperature(T, T0, ctx.params.T_sat)
+        dTc = T[ctx.contact] - T0
         if self._S == 0.0 or dTc == 0.0:
-            return m.X
+            return ctx.X
         theta = np.clip((T - T0) / dTc, 0.0, None)
-        if m.options.energy_map:
+        if ctx.energy_map:
             theta = np.sqrt(theta)
-        if m.options.target_direction == "force":
+        if ctx.target_direction == "force":
             d = self._dir[None, :]
         else:
-            n = m.rest_normals
-            s = 1.0 if float(np.dot(self._dir, n[m.contact])) >= 0.0 else -1.0
+            n = ctx.rest_normals
+            s = 1.0 if float(np.dot(self._dir, n[ctx.contact])) >= 0.0 else -1.0
             d = s * n
-        return m.X + (self._S * theta)[:, None] * d
+        return ctx.X + (self._S * theta)[:, None] * d
 
     def internal_force(self, P, V, T):
-        return self.model.kappa[:, None] * (P - self.targets(T))
+        return self.ctx.kappa[:, None] * (P - self.targets(T))
 
     def stiffness(self, P, T):
-        return self.model.kappa.copy()
+        return self.ctx.kappa.copy()
+
+    def bookkeeping(self, P, T, g, free) -> dict:
+        """The tether to the targets is the whole force: ``sum_free_tether = sum_free g``."""
+        return {"sum_free_tether": g[free].sum(axis=0)}

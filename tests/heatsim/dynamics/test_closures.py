@@ -26,7 +26,7 @@ def test_registry_and_plugin():
         """A test closure: a stiff tether only."""
 
         def internal_force(self, P, V, T):
-            return 50.0 * (P - self.model.X)
+            return 50.0 * (P - self.ctx.X)
 
         def stiffness(self, P, T):
             return np.full(len(P), 50.0)

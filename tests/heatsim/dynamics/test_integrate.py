@@ -4,9 +4,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from heatsim.dynamics.guards import DriftDetector, StabilityGuard
 from heatsim.dynamics.integrate import (
-    DriftDetector,
-    StabilityGuard,
     check_time_step,
     equilibrium_reached,
     forward_euler_step,
@@ -195,20 +194,17 @@ def test_explicit_stepping_bounded_over_1e5_steps():
     assert np.abs(tr.displacement[-10:] - tr.displacement[-1]).max() < 1e-9 * F / mdl.K_H
 
 
-def test_guard_inverted_face_numba_and_numpy(monkeypatch):
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_guard_inverted_face_numba_and_numpy(backend):
     """§6: a face whose normal turns against its rest normal trips the guard (both paths)."""
-    import heatsim.dynamics.integrate as integ
-
     mesh = plane_trimesh(n_x=5, n_y=5, size=(0.1, 0.1))
     P = mesh.points.copy()
     P[12, 0] += 0.06  # push the centre node past its neighbours: faces fold over
-    for numba_fn in (integ._first_inverted_numba, None):
-        monkeypatch.setattr(integ, "_first_inverted_numba", numba_fn)
-        g = StabilityGuard(mesh.points, mesh.faces, L_min=1.0, masses=1.0)
-        assert g.first_inverted(mesh.points) == -1
-        face = g.first_inverted(P)
-        assert face >= 0
-        assert 12 in mesh.faces[face]
-        with pytest.raises(StabilityError, match="inverted") as e:
-            g.check_state(3, P, np.zeros(25))
-        assert e.value.step == 3
+    g = StabilityGuard(mesh.points, mesh.faces, L_min=1.0, masses=1.0, backend=backend)
+    assert g.first_inverted(mesh.points) == -1
+    face = g.first_inverted(P)
+    assert face >= 0
+    assert 12 in mesh.faces[face]
+    with pytest.raises(StabilityError, match="inverted") as e:
+        g.check_state(3, P, np.zeros(25))
+    assert e.value.step == 3
