@@ -27,8 +27,8 @@ __version__ = "0.1.0"
 
 #: public name -> module that defines it
 _EXPORTS = {
-    "SurfaceMesh": "heatsim.geometry.mesh",
-    "GridMesh": "heatsim.geometry.mesh",
+    "SurfaceMesh": "heatsim.geometry.surface",
+    "GridMesh": "heatsim.geometry.grid",
     "heat_operator": "heatsim.heat.operators",
     "explicit_heat_bound": "heatsim.heat.operators",
     "make_heat_solve": "heatsim.heat.solves",

@@ -1,4 +1,4 @@
-"""The one import of numba in heatsim (docs/PERFORMANCE.md; house style: compiled code in one place).
+"""The one import of numba in heatsim (house style: compiled code in one place).
 
 ``jit(f)`` compiles a kernel in nopython mode with the GIL released and an on-disk cache;
 ``jit_inline(f)`` also inlines it into its compiled callers. Without

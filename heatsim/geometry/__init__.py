@@ -1,6 +1,6 @@
 """Surface nets and the seed paper's shapes: the only wing of heatsim that reference_fem uses."""
 
-from heatsim.geometry.mesh import GridMesh, SurfaceMesh
+from heatsim.geometry.grid import GridMesh
 from heatsim.geometry.shapes import (
     Superquadric,
     centre_node,
@@ -14,6 +14,7 @@ from heatsim.geometry.shapes import (
     support_bottom,
     top_node,
 )
+from heatsim.geometry.surface import SurfaceMesh
 
 __all__ = [
     "SurfaceMesh",

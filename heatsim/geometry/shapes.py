@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from heatsim.errors import MeshError, ParameterError
-from heatsim.geometry.mesh import GridMesh, SurfaceMesh
+from heatsim.geometry.grid import GridMesh
+from heatsim.geometry.surface import SurfaceMesh
 
 __all__ = [
     "Superquadric",

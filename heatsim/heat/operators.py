@@ -19,9 +19,9 @@ geometric weight ``omega_rc``: dual length over edge length):
   ``grid_form="printed"`` (default) is this. On a *curved* net it is inconsistent: the dual
   length of node i is used on both faces, so the metric term of the Laplace-Beltrami operator
   (e.g. ``-tan(eta) dT/deta`` on a sphere) is lost and the error does not fall under refinement
-  (tests/heatsim/heat/test_operators.py). ``grid_form="midpoint"`` (not in the paper) takes the mean of the
-  two nodes' dual lengths for each coupling: symmetric, identical to "printed" on flat tensor
-  nets, and second-order consistent on smooth orthogonal curved nets.
+  (tests/heatsim/heat/test_operators.py). ``grid_form="midpoint"`` (not in the paper) takes the
+  mean of the two nodes' dual lengths for each coupling: symmetric, identical to "printed" on flat
+  tensor nets, and second-order consistent on smooth orthogonal curved nets.
 
 Conductivity forms (``anisotropy``):
 

@@ -103,6 +103,8 @@ class FusedStepper:
         self._u_version = -1
         self._heat_key = None
         self._heat_group = None
+        self._limits_op = self._limits = None
+        self._source_per_step = m.options.source == "self_consistent"
         self._zero3 = np.zeros(3)
         self.stats = dict(calls=0, steps=0, refreshes=0, unit_solves=0)
         self._P_seen = self._ref_seen = None
@@ -174,10 +176,10 @@ class FusedStepper:
     def _heat(self, dt):
         """(heat group, n_sub) for the current operator version and dt (cached)."""
         heat = self.model.heat
-        op = heat.operator
-        key = (op.version, dt if self.mode == 2 else None)
+        key = (heat.version, dt if self.mode == 2 else None)
         if key == self._heat_key:
             return self._heat_group, self._n_sub
+        op = heat.operator
         n_sub = 1
         free_f = op.free.astype(np.float64)
         if self.mode in (0, 1):
@@ -236,9 +238,10 @@ class FusedStepper:
         dt = float(dt)
         F_mag = math.sqrt(float(F @ F))
         c = m.contact
-        per_call = 1 if m.options.source == "self_consistent" else n_steps
-        tgt = None if not kin else np.ascontiguousarray(target, dtype=float)
-        tv = None if not kin else np.ascontiguousarray(target_velocity, dtype=float)
+        # a state-dependent source (self-consistent S) is re-evaluated every step
+        per_call = 1 if self._source_per_step else n_steps
+        tgt = self._zero3 if not kin else np.ascontiguousarray(target, dtype=float)
+        tv = self._zero3 if not kin else np.ascontiguousarray(target_velocity, dtype=float)
         if heat.theta is not self._theta:
             self._theta[:] = heat.theta
         done_total = 0
@@ -254,21 +257,24 @@ class FusedStepper:
                     op = heat.operator
                 self._P_seen, self._ref_seen = P, op.P_ref
                 out[1] = kernel.OK
+            if op is not self._limits_op:
+                self._limits = kernel.limits_group(op.P_ref, op.refresh_distance2, self.Lmin2)
+                self._limits_op = op
             q = m.closure.source(F, F_mag, P, V)
             heat_g, n_sub = self._heat(dt)
             if self.mode == 3:
                 self._unit_response(P)
             Vc_old = V[c].copy() if kin else None
             k = min(per_call, n_steps - done_total)
-            groups = (heat_g, self._edges, self._nodes, self._tether,
-                      (P, V, self._g, st.R, st.v2),
-                      kernel.contact_group(c, F, dt, q, q * op.areas[c], tgt, tv, self._zero3),
-                      self._region,
-                      kernel.limits_group(op.P_ref, op.refresh_distance2, self.Lmin2))
+            state = (P, V, self._g, st.R, st.v2)
+            contact = (c, F, kin, tgt, tv, dt, q, q * op.areas[c])  # kernel.contact_group
             if self.backend == "numba":
-                kernel.whole_steps(k, *groups, out)
+                kernel.whole_steps(k, heat_g, self._edges, self._nodes, self._tether, state,
+                                   contact, self._region, self._limits, out)
             else:
-                kernel.whole_steps_numpy(k, *groups, out, self._incidence)
+                kernel.whole_steps_numpy(k, heat_g, self._edges, self._nodes, self._tether,
+                                         state, contact, self._region, self._limits, out,
+                                         self._incidence)
             done = int(out[0])
             done_total += done
             self._record(done, dt, n_sub, kin, Vc_old, F)
@@ -282,19 +288,21 @@ class FusedStepper:
         """Write the kernel's results into the model state and the heat solve's stats."""
         m = self.model
         st = m.state
-        c = m.contact
         st.time += done * dt
         st.n_steps += done
-        m.heat.record_steps(done, n_sub)
         st.T = self._T
         st.g = self._g
-        m.heat.set_theta(self._theta)
         st.imax = int(self._out[2])
         if kin:
+            c = m.contact
             V = st.V
             st.reaction = (m.masses[c] * (V[c] - Vc_old) / dt + m.damping[c] * V[c]
                            + self._g[c])
         else:
             st.reaction = F
-        self.stats["calls"] += 1
-        self.stats["steps"] += done
+        heat = m.heat
+        heat.record_steps(done, n_sub)
+        heat.set_theta(self._theta)
+        stats = self.stats
+        stats["calls"] += 1
+        stats["steps"] += done

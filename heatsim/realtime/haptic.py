@@ -10,10 +10,10 @@ model by as many sub-steps as the stability bound (§5) and the speed limit
 The source follows the probe depth: F = K_H (probe - X_c) (the model's displacement-control
 convention), so q_c = F S_H / A_c (Eq. 4, §4 A).
 
-Speed: sub-steps go through `heatsim.realtime.fused.FusedStepper` when the model is covered (closures
-L, A with relaxation / explicit / steady heat), else through ``model.step``. The time step is
-computed once at construction for the deepest expected probe (`max_depth`), so an update never
-pays a stiffness-bound solve. Every update's wall time is recorded (`update_times`).
+Speed: sub-steps go through `heatsim.realtime.fused.FusedStepper` when the model is covered
+(closures L, A with relaxation / explicit / steady heat), else through ``model.step``. The time
+step is computed once at construction for the deepest expected probe (`max_depth`), so an update
+never pays a stiffness-bound solve. Every update's wall time is recorded (`update_times`).
 
 Sign: the returned vector is the contact force F_c the probe applies to the tissue (the
 toolkit's "reaction" of displacement control); a device renders ``-F_c`` to the hand.
@@ -26,8 +26,8 @@ import time
 
 import numpy as np
 
-from heatsim.errors import ParameterError, StabilityError
 from heatsim._compiled.guards import inverted_face
+from heatsim.errors import ParameterError, StabilityError
 from heatsim.realtime.fused import FusedStepper
 
 __all__ = ["HapticSession", "HapticInterface"]

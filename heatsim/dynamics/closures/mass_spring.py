@@ -14,8 +14,8 @@ tether of closure A, switched on only when ``ModelParameters.K_c`` is given expl
 tether, a pure mass-spring model). No heat source: ``source`` returns 0 and the closure declares
 ``uses_heat = False``.
 
-Because it is a closure in ``heatsim.dynamics.closures.CLOSURES``, the baseline runs through the same
-``HeatAnalogyModel`` with the same supports (pinned), load protocols (force control at the
+Because it is a closure in ``heatsim.dynamics.closures.CLOSURES``, the baseline runs through
+the same ``HeatAnalogyModel`` with the same supports (pinned), load protocols (force control at the
 contact), integrators and automatic time step (§5, K_i = kappa_i + 2 sum_j k_s). The heat solve
 is irrelevant to it: `heatsim.model.mass_spring.mass_spring_model` passes a
 `heatsim.heat.null.NullHeatSolve` (constant T0, no work), so a step costs only the spring forces

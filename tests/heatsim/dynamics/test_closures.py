@@ -146,3 +146,23 @@ def test_T_under_displacement_control_matches_force_control():
     scale = np.abs(trf.final_displacement).max()
     assert scale > 0
     assert_allclose(trd.final_displacement, trf.final_displacement, atol=1e-4 * scale)
+
+
+def test_closures_get_a_frozen_context_not_the_model():
+    """Every registered closure builds from the narrow ClosureContext alone."""
+    import dataclasses
+
+    from heatsim.dynamics.closures import make_closure
+
+    mesh, sup, c = plane()
+    mdl = HeatAnalogyModel(mesh, sup, c, PARAMS, ModelOptions(closure="A"))
+    ctx = mdl.closure_context()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        ctx.K_H = 1.0
+    T = np.linspace(0.0, 1.0, mesh.n_nodes)
+    for name in CLOSURES:
+        cl = make_closure(name, ctx)
+        assert cl.ctx is ctx
+        assert not hasattr(cl, "model")
+        assert cl.stiffness(mdl.X, T).shape == (mesh.n_nodes,)
+        assert cl.internal_force(mdl.X, np.zeros_like(mdl.X), T).shape == (mesh.n_nodes, 3)

@@ -10,9 +10,12 @@ from heatsim.dynamics.closures import CLOSURES
 from heatsim.dynamics.closures.mass_spring import MassSpring
 from heatsim.geometry.shapes import superquadric_trimesh, support_bottom, top_node
 from heatsim.heat.null import NullHeatSolve
+from heatsim.model import HeatAnalogyModel
 from heatsim.model.mass_spring import mass_spring_model
 from heatsim.model.parameters import ModelOptions, ModelParameters
 from heatsim.model.protocols import StepHold
+from heatsim.model.stepper import ReferenceStepper
+from heatsim.realtime.fused import FusedStepper
 
 
 @pytest.fixture(scope="module")
@@ -29,9 +32,20 @@ def _model(setup, K_c=40.0, k_s=30.0, **opt):
         return mass_spring_model(mesh, sup, c, p, ModelOptions(**opt))
 
 
-def test_registered_and_valid_option():
+def test_registered_and_built_without_heat(setup):
+    """Closure M plugs in through its declarations: registered, a valid option, and a model
+    built with closure="M" (no heat solve given) gets the no-op heat solve (uses_heat = False)
+    and the reference stepper (M declares no fused form)."""
     assert CLOSURES["M"] is MassSpring
-    assert ModelOptions(closure="M").closure == "M"
+    mesh, sup, c = setup
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = HeatAnalogyModel(mesh, sup, c, ModelParameters(mass=1e-3, damping=1.0),
+                             ModelOptions(closure="M"))
+    assert isinstance(m.closure, MassSpring)
+    assert isinstance(m.heat, NullHeatSolve)
+    assert isinstance(m.stepper, ReferenceStepper)
+    assert "closure 'M' not fused" in FusedStepper.unsupported(m)
 
 
 def test_spring_force_matches_edge_loop(setup):

@@ -189,3 +189,35 @@ def test_transient_heat_solves_with_their_options(heat, heat_options):
     tr = model("A", heat=heat, heat_options=heat_options).simulate(StepHold(0.05, 0.05))
     assert tr.status == "ok"
     assert tr.displacement[-1] > 0
+
+
+def test_state_is_data_read_only_on_the_model():
+    """ModelState holds what changes; the model's P, V, T, ... read it and cannot be assigned."""
+    from heatsim.model import ModelState
+
+    mdl = model()
+    st0 = mdl.state
+    assert isinstance(st0, ModelState)
+    assert mdl.P is st0.P
+    assert mdl.positions is st0.P
+    assert mdl.T is st0.T
+    assert mdl.g is st0.g
+    with pytest.raises(AttributeError):
+        mdl.P = mdl.X
+    mdl.step(force=[0.0, 0.0, -0.01], dt=1e-4)
+    assert mdl.n_steps == mdl.state.n_steps == 1
+    assert_allclose(mdl.time, 1e-4, rtol=1e-15)
+    snap = mdl.state.copy()
+    mdl.step(force=[0.0, 0.0, -0.01], dt=1e-4)
+    assert snap.n_steps == 1
+    assert np.abs(snap.P - mdl.P).max() > 0
+    mdl.reset()
+    assert mdl.state is not st0
+    assert mdl.n_steps == 0
+    assert mdl.time == 0.0
+    assert_allclose(mdl.P, mdl.X, rtol=0, atol=0)
+    rest = ModelState.at_rest(mdl.X, 2.0)
+    assert_allclose(rest.T, 2.0, rtol=0)
+    assert not rest.V.any()
+    assert not rest.reaction.any()
+    assert rest.n_steps == 0

@@ -1,4 +1,4 @@
-"""The fused whole-step kernel (heatsim.realtime.fused) against HeatAnalogyModel.step, both backends.
+"""The fused whole-step kernel (heatsim.realtime.fused) against the model's own step, both backends.
 
 Each case runs the same steps through ``model.step`` (the reference) and through
 ``FusedStepper`` (numba and numpy twins) and requires the displacements, velocities and
@@ -86,6 +86,8 @@ def test_fused_matches_model_step(sq, opts, backend):
     fs.advance(F, dt, n_steps=25)
     assert new.n_steps == ref.n_steps == 40
     assert new.heat.stats["assemblies"] == ref.heat.stats["assemblies"] > 1
+    for key in ("steps", "factorisations", "sweeps", "substeps"):  # record_steps counts
+        assert new.heat.stats[key] == ref.heat.stats[key], key
     assert np.abs(ref.P - ref.X).max() > 0
     _assert_same_state(ref, new)
 
@@ -144,6 +146,30 @@ def test_unsupported_configuration_is_named(sq):
     assert "closure" in FusedStepper.unsupported(m)
     with pytest.raises(ParameterError, match="closure 'T'"):
         FusedStepper(m)
+    _, m = _pair(mesh, sup, c, closure="A", heat="implicit")  # declares no fused form
+    assert FusedStepper.unsupported(m).startswith("heat 'implicit' not fused")
+    assert m.stepper is not None
+    assert not isinstance(m.stepper, FusedStepper)
+
+    class DuckHeat:  # the HeatSolve members, but not a heatsim HeatSolve: never fused
+        T = np.zeros(mesh.n_nodes)
+        stats = {"steps": 0}
+
+        def reset(self, T=None):
+            pass
+
+        def advance(self, P, q, dt):
+            return self.T
+
+        def explicit_bound(self, P=None):
+            return np.inf
+
+    m = HeatAnalogyModel(mesh, sup, c, ModelParameters(), ModelOptions(closure="A"),
+                         heat_solve=DuckHeat())
+    assert "heat 'DuckHeat' not fused" in FusedStepper.unsupported(m)
+    m.step(F, dt=1e-3)  # the reference stepper takes it
+    assert m.n_steps == 1
+    assert m.heat.stats is DuckHeat.stats
 
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"])

@@ -1,4 +1,4 @@
-"""HapticSession: probe in, force out (heatsim.realtime.haptic). Never timed: only counts are checked."""
+"""HapticSession: probe in, force out (heatsim.realtime.haptic). Never timed: counts are checked."""
 
 import warnings
 
