@@ -8,9 +8,9 @@ Public API (README.md, docs/CONTRACT.md), by wing:
   :func:`explicit_heat_bound`, and the solves :func:`make_heat_solve`
 - ``heatsim.dynamics``: source (Eq. 4-8), forces (Eq. 14-19), the closure registry
   :data:`CLOSURES` / :func:`register`, integrators and guards (Eq. 20-22)
-- ``heatsim.model``: :class:`HeatAnalogyModel`, :class:`ModelParameters`, :class:`ModelOptions`,
-  the load protocols :class:`ForceRamp`, :class:`StepHold`, :class:`DisplacementControl`, and
-  :class:`Trajectory`
+- ``heatsim.model``: :class:`HeatAnalogyModel`, its :class:`ModelState`, :class:`ModelParameters`,
+  :class:`ModelOptions`, the load protocols :class:`ForceRamp`, :class:`StepHold`,
+  :class:`DisplacementControl`, and :class:`Trajectory`
 - ``heatsim.realtime``: :class:`FusedStepper`, :class:`HapticSession`, :class:`ActiveRegion`
 - ``heatsim.errors``: the error and warning types (the base module, it imports nothing)
 
@@ -41,6 +41,7 @@ _EXPORTS = {
     "DisplacementControl": "heatsim.model.protocols",
     "Trajectory": "heatsim.model.trajectory",
     "HeatAnalogyModel": "heatsim.model.model",
+    "ModelState": "heatsim.model.state",
     "FusedStepper": "heatsim.realtime.fused",
     "HapticSession": "heatsim.realtime.haptic",
     "HapticInterface": "heatsim.realtime.haptic",

@@ -7,7 +7,7 @@ docstring when the twin is the public reference implementation elsewhere):
   sub-steps and the Gauss-Seidel / SOR sweeps of the heat solves;
 * ``forces``: the Eq. 18 force of one edge (``edge_force``, the single compiled copy) and the
   one-pass thermal force and stiffness bound (Eq. 19, §5);
-* ``guards``: the inverted-face check (MODEL_SPEC §6);
+* ``guards``: the inverted-face check (docs/MODEL.md §6);
 * ``steps``: the Eq. 22 / symplectic update of every node with the supports pinned;
 * ``whole_step``: the fused whole step of ``heatsim.realtime.fused.FusedStepper`` (heat, force,
   update, speed and refresh tests in one call).

@@ -1,4 +1,4 @@
-"""Compiled thermal forces (Eq. 17-19, MODEL_SPEC §3 F2, §4 S, §5).
+"""Compiled thermal forces (Eq. 17-19, docs/MODEL.md §3 F2, §4 S, §5).
 
 ``edge_force`` is the single compiled copy of the Eq. 18 edge force
 

@@ -1,4 +1,4 @@
-"""Compiled runtime guard: the inverted-face check of MODEL_SPEC §6 (the single copy).
+"""Compiled runtime guard: the inverted-face check of docs/MODEL.md §6 (the single copy).
 
 A face f = (a, b, c) is inverted when its normal ``n_t = (P_b - P_a) x (P_c - P_a)`` turns
 against its rest normal: ``n_t . n_t0 < 0``. Used by ``heatsim.dynamics.guards.StabilityGuard``
@@ -54,7 +54,7 @@ def first_inverted_face_numpy(P, faces, n0) -> int:
 
 
 def inverted_face(P, faces, n0, backend: str = "numba") -> int:
-    """The first inverted face (n_t . n_t0 < 0, MODEL_SPEC §6) or -1, by the compiled kernel
+    """The first inverted face (n_t . n_t0 < 0, docs/MODEL.md §6) or -1, by the compiled kernel
     (``backend="numba"``) or its numpy twin (``"numpy"``). faces ``(m, 3)`` int64."""
     if backend == "numba" and HAVE_NUMBA:
         return int(first_inverted_face(P, faces, n0))

@@ -1,4 +1,4 @@
-"""The node update of Eq. 20-22 with the supports pinned, compiled and in numpy (MODEL_SPEC §5).
+"""The node update of Eq. 20-22 with the supports pinned, compiled and in numpy (docs/MODEL.md §5).
 
 Eq. 20 as printed, ``m_i a_i + gamma_i v_i + g_i = F_i``, with the residual ``R = F - g``:
 

@@ -1,4 +1,4 @@
-"""The fused whole step of the literal loop (MODEL_SPEC §2), compiled and in numpy.
+"""The fused whole step of the literal loop (docs/MODEL.md §2), compiled and in numpy.
 
 One call of ``whole_steps`` advances ``n_steps`` steps without leaving compiled code, each
 step in three phases over the stepped nodes (all of them, or an active region with its frozen

@@ -304,7 +304,7 @@ class ThermalForce:
 
 
 class SpringNet:
-    """Edge springs on the heat net (closures E and M, MODEL_SPEC §4 E): the one set-up of the
+    """Edge springs on the heat net (closures E and M, docs/MODEL.md §4 E): the one set-up of the
     signed incidence D, the rest lengths L0 and the per-node stiffness bound K_s.
 
     Parameters

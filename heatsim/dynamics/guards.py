@@ -1,4 +1,4 @@
-"""Runtime guards of the stepping (MODEL_SPEC §3 F3, §4 L, §5, §6).
+"""Runtime guards of the stepping (docs/MODEL.md §3 F3, §4 L, §5, §6).
 
 `StabilityGuard` raises StabilityError(step, node) on NaN/Inf, a node moving more than an edge
 length in one step, an inverted face (``heatsim._compiled.guards``, one pass) or kinetic-energy

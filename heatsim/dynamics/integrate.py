@@ -1,4 +1,4 @@
-"""Time integration of Eq. 20-22, the automatic time step, the equilibrium test (MODEL_SPEC §4, §5).
+"""Time integration of Eq. 20-22, the automatic time step, the equilibrium test (docs/MODEL.md §5).
 
 Eq. 20 as printed: m_i a_i + gamma_i v_i + g_i = F_i. Forward Euler exactly as Eq. 22
 (V and P both from step n), or symplectic Euler (P from V^{n+1}). Supports are pinned

@@ -1,4 +1,4 @@
-"""What both surface nets share: point validation and the edge-net geometry (MODEL_SPEC §8 item 11).
+"""What both surface nets share: point validation and the edge-net geometry (docs/MODEL.md §8.11).
 
 `EdgeNet` is the base of ``SurfaceMesh`` (triangle net, ``heatsim.geometry.surface``) and
 ``GridMesh`` (u-v net, ``heatsim.geometry.grid``): cached topology from the edges (incidence,

@@ -1,4 +1,4 @@
-"""GridMesh: a rectangular u-v net for the finite differences of Eq. 9/10 (MODEL_SPEC §2, §7).
+"""GridMesh: a rectangular u-v net for the finite differences of Eq. 9/10 (docs/MODEL.md §2, §7).
 
 Frozen and validated on construction. Node ``(i, j)`` has index ``j * n_u + i``; the four
 neighbour maps (``u_minus``, ``u_plus``, ``v_minus``, ``v_plus``, ``-1`` where missing) are

@@ -1,4 +1,4 @@
-"""SurfaceMesh: a validated, oriented, manifold triangle net (Eq. 11/12; MODEL_SPEC §1, §6).
+"""SurfaceMesh: a validated, oriented, manifold triangle net (Eq. 11/12; docs/MODEL.md §1, §6).
 
 Frozen and validated on construction (non-finite points, index range, repeated or duplicate
 faces, unused or coincident nodes, degenerate or sliver faces, non-manifold edges, inconsistent

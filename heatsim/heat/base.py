@@ -1,4 +1,4 @@
-"""The heat-solve protocol and the common state of the assembled solves (MODEL_SPEC §4 switch
+"""The heat-solve protocol and the common state of the assembled solves (docs/MODEL.md §4 switch
 "heat", §5).
 
 * `HeatSolve` (ABC) is the protocol the model uses: ``T``, ``stats``, ``reset(T=None)``,
@@ -214,7 +214,7 @@ class AssembledHeatSolve(HeatSolve):
 
     def refresh(self, P) -> bool:
         """Re-assemble on P ``(n, 3)`` when a node moved more than ``refresh_tol * Lbar``
-        since the last assembly (MODEL_SPEC §5); True if it did (``version`` then grows)."""
+        since the last assembly (docs/MODEL.md §5); True if it did (``version`` then grows)."""
         return self._update_geometry(P)
 
     def record_steps(self, n_steps: int, n_sub: int = 1) -> None:
@@ -295,7 +295,7 @@ class AssembledHeatSolve(HeatSolve):
             what = "K_II + C_I/dt" if diag_shift is not None else "K_II"
             raise SolverError(
                 f"{self.kind} heat solve: {what} ({nI} free nodes, geometry version "
-                f"{self._version}) cannot be factorised: {err} (MODEL_SPEC §6)") from err
+                f"{self._version}) cannot be factorised: {err} (docs/MODEL.md §6)") from err
         self.stats["factorisations"] += 1
         return lu
 

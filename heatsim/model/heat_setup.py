@@ -1,4 +1,4 @@
-"""The heat solve a model builds from its options (MODEL_SPEC §4 switch "heat", §8.5, §8.11-12).
+"""The heat solve a model builds from its options (docs/MODEL.md §4 switch "heat", §8.5, §8.11-12).
 
 The rules in one place, for the model and for callers that build the same solve themselves
 (e.g. with kind-specific options, see ``heatsim.heat.solves.split_heat_options``):

@@ -1,4 +1,4 @@
-"""The simulate loop: a load protocol from rest to a Trajectory (MODEL_SPEC §4, §5, §9).
+"""The simulate loop: a load protocol from rest to a Trajectory (docs/MODEL.md §4, §5, §9).
 
 Per step: the protocol's force (or contact displacement, with the reaction recorded), one step
 through the model's stepper (``HeatAnalogyModel.advance``), the runtime guards (§5, §6), the

@@ -1,4 +1,4 @@
-"""ModelState: what changes as the heat-analogy model steps (MODEL_SPEC §2 loop, Eq. 20-22).
+"""ModelState: what changes as the heat-analogy model steps (docs/MODEL.md §2 loop, Eq. 20-22).
 
 State is data (as jax-md's ``NVEState`` and warp.sim's ``State``): the model
 (`heatsim.model.model.HeatAnalogyModel`) holds what does not change (mesh, parameters, options,

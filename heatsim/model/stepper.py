@@ -1,4 +1,4 @@
-"""The model's reference stepper: one step of the literal loop (MODEL_SPEC §2) in numpy and the
+"""The model's reference stepper: one step of the literal loop (docs/MODEL.md §2) in numpy and the
 closure's own force functions, for every closure and heat solve.
 
 A step: set q_c from the contact force (Eq. 4-8, the closure's ``source``), advance the heat

@@ -1,4 +1,4 @@
-"""The automatic time step of a model (MODEL_SPEC §5).
+"""The automatic time step of a model (docs/MODEL.md §5).
 
 The per-node bound of the damped oscillator m_i, gamma_i, K_i
 (``heatsim.dynamics.integrate.stable_time_step``) with K_i the closure's stiffness bound at

@@ -1,4 +1,4 @@
-"""FusedStepper: the fused whole-step kernel as a stepper of `HeatAnalogyModel` (MODEL_SPEC §2).
+"""FusedStepper: the fused whole-step kernel as a stepper of `HeatAnalogyModel` (docs/MODEL.md §2).
 
 One call advances the model by ``n_steps`` steps of the literal loop (§2) without leaving
 compiled code (``heatsim._compiled.whole_step``): heat (Eq. 9-12: Jacobi / Gauss-Seidel

@@ -1,4 +1,4 @@
-"""How the internal forces close the dynamics (MODEL_SPEC §4): the closure interface, its
+"""How the internal forces close the dynamics (docs/MODEL.md §4): the closure interface, its
 narrow context and the registry.
 
 Each closure turns the temperature field into the net internal force g of Eq. 20,
