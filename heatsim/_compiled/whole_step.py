@@ -16,8 +16,8 @@ ghost ring, see ``heatsim.realtime.active_region``):
 The call stops early on the speed guard (flag 1) or when the heat operator must be
 re-assembled (flag 2); ``out = [steps done, flag, fastest node]``.
 
-Argument groups (plain tuples; the builders ``heat_group`` ... ``limits_group`` below type
-them, and ``heatsim.realtime.fused.FusedStepper`` builds them once per configuration):
+Argument groups (plain tuples; ``heat_group``, ``edges_group`` and ``limits_group`` below type
+the ones ``heatsim.realtime.fused.FusedStepper`` caches, the others it builds per call):
 
 * ``heat = (mode, sweeps, omega, n_sub, indptr, indices, data, diag_slot, gain, unit, theta,
   work, T, T0)``: mode 0 Jacobi, 1 Gauss-Seidel, 2 explicit, 3 steady; K ``(n, n)`` CSR
@@ -50,7 +50,7 @@ from heatsim._compiled.forces import edge_force
 from heatsim._compiled.steps import forward_euler_step, symplectic_euler_step
 
 __all__ = ["HAVE_NUMBA", "HEAT_MODES", "OK", "UNSTABLE", "REFRESH", "whole_steps",
-           "whole_steps_numpy", "heat_group", "edges_group", "contact_group", "limits_group"]
+           "whole_steps_numpy", "heat_group", "edges_group", "limits_group"]
 
 #: heat phase of the kernel by the heat solve's declared ``fused_form``
 HEAT_MODES = {"jacobi": 0, "gauss_seidel": 1, "explicit": 2, "steady": 3}
@@ -373,15 +373,6 @@ def edges_group(edges, k_edge, k_node, literal: bool) -> tuple:
             np.ascontiguousarray(e[:, 1], dtype=np.int64),
             np.ascontiguousarray(k_edge, dtype=np.float64),
             np.ascontiguousarray(k_node, dtype=np.float64), bool(literal))
-
-
-def contact_group(c: int, F, dt: float, q_c: float, Q_c: float, target=None,
-                  target_velocity=None, zero3=None) -> tuple:
-    """``contact`` group: force control (target None) or kinematic contact (target (3,))."""
-    kin = target is not None
-    z = np.zeros(3) if zero3 is None else zero3
-    return (int(c), F, kin, target if kin else z, target_velocity if kin else z, float(dt),
-            float(q_c), float(Q_c))
 
 
 def limits_group(P_ref, refresh_tol2: float, step_len2: float) -> tuple:

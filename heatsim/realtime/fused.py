@@ -267,7 +267,7 @@ class FusedStepper:
             Vc_old = V[c].copy() if kin else None
             k = min(per_call, n_steps - done_total)
             state = (P, V, self._g, st.R, st.v2)
-            contact = (c, F, kin, tgt, tv, dt, q, q * op.areas[c])  # kernel.contact_group
+            contact = (c, F, kin, tgt, tv, dt, q, q * op.areas[c])  # see kernel's docstring
             if self.backend == "numba":
                 kernel.whole_steps(k, heat_g, self._edges, self._nodes, self._tether, state,
                                    contact, self._region, self._limits, out)
