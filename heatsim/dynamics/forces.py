@@ -198,8 +198,8 @@ class ThermalForceKernel:
             k, literal, _, _, T0, T_sat, f_max = law
             law = (k, literal, np.ascontiguousarray(weights, dtype=np.float64), True, T0, T_sat,
                    f_max)
-        tether = (self._no_tether if kappa is None
-                  else compiled.tether_group(kappa, X, P if P_tether is None else P_tether))
+        tether = (self._no_tether if kappa is None  # compiled.tether_group, inline
+                  else (True, kappa, X, P if P_tether is None else P_tether))
         compiled.thermal_pass(P, T, self._net, law, tether, self._g, self._K)
 
     def geometry(self, P: np.ndarray):
@@ -292,15 +292,17 @@ class ThermalForce:
     def __call__(self, P, T, kappa=None) -> np.ndarray:
         """g^th (n, 3) on P (N); with ``kappa`` (n,) the tether kappa (P - X) of closure A
         (on the current P) is added in the same pass."""
-        Pg = self.geometry(P)
+        Pg = self.X if self.rest_geometry else P
+        w = None if self.rest_weights is None else self.weights_at(Pg)
         if kappa is None:
-            return self.kernel(T, Pg, self.weights_at(Pg))
-        return self.kernel(T, Pg, self.weights_at(Pg), kappa=kappa, X=self.X, P_tether=P)
+            return self.kernel(T, Pg, w)
+        return self.kernel(T, Pg, w, kappa=kappa, X=self.X, P_tether=P)
 
     def stiffness(self, P, T) -> np.ndarray:
         """Per-node bound 2 sum_j |c_ij| (N/m) on the force geometry, shape (n,)."""
-        Pg = self.geometry(P)
-        return self.kernel.stiffness(T, Pg, self.weights_at(Pg))
+        Pg = self.X if self.rest_geometry else P
+        w = None if self.rest_weights is None else self.weights_at(Pg)
+        return self.kernel.stiffness(T, Pg, w)
 
 
 class SpringNet:

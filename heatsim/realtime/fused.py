@@ -173,13 +173,15 @@ class FusedStepper:
         return ""
 
     # -- heat operator state --------------------------------------------------------------
-    def _heat(self, dt):
-        """(heat group, n_sub) for the current operator version and dt (cached)."""
+    def _heat(self, dt, op=None):
+        """(heat group, n_sub) for the operator `op` (default: the current one) and dt (cached
+        per operator version, and per dt for explicit sub-steps)."""
         heat = self.model.heat
-        key = (heat.version, dt if self.mode == 2 else None)
+        if op is None:
+            op = heat.operator
+        key = (op.version, dt if self.mode == 2 else None)
         if key == self._heat_key:
             return self._heat_group, self._n_sub
-        op = heat.operator
         n_sub = 1
         free_f = op.free.astype(np.float64)
         if self.mode in (0, 1):
@@ -211,13 +213,13 @@ class FusedStepper:
             return self._heat(dt)[1]
         return 0
 
-    def _unit_response(self, P):
-        heat = self.model.heat
-        if self._u_version != heat.version:
+    def _unit_response(self, P, version):
+        """The steady unit response into the heat group's buffer, once per operator version."""
+        if self._u_version != version:
+            heat = self.model.heat
             self._u[:] = heat.unit_response(self.model.contact, P)
             self._u_version = heat.version
             self.stats["unit_solves"] += 1
-        return self._u
 
     # -- stepping ----------------------------------------------------------------------------
     def advance(self, force, dt: float, n_steps: int = 1, target=None, target_velocity=None):
@@ -261,9 +263,9 @@ class FusedStepper:
                 self._limits = kernel.limits_group(op.P_ref, op.refresh_distance2, self.Lmin2)
                 self._limits_op = op
             q = m.closure.source(F, F_mag, P, V)
-            heat_g, n_sub = self._heat(dt)
-            if self.mode == 3:
-                self._unit_response(P)
+            heat_g, n_sub = self._heat(dt, op)
+            if self.mode == 3 and self._u_version != op.version:
+                self._unit_response(P, op.version)
             Vc_old = V[c].copy() if kin else None
             k = min(per_call, n_steps - done_total)
             state = (P, V, self._g, st.R, st.v2)
