@@ -1,5 +1,6 @@
-"""The heat-analogy model: parameters and options, load protocols, the model and its simulate
-loop, and the Trajectory it returns."""
+"""The heat-analogy model: parameters and options, its state (ModelState), the model and its
+reference stepper, the simulate loop, the time-step bounds, load protocols, and the Trajectory
+it returns."""
 
 from heatsim.model.model import HeatAnalogyModel
 from heatsim.model.parameters import OPTION_TABLE, ModelOptions, ModelParameters

@@ -1,4 +1,5 @@
-"""Real-time stepping: the fused whole-step stepper, the haptic session, the active region."""
+"""Real-time stepping: the fused whole-step stepper (one more stepper over the model's
+ModelState), the haptic session, the active region."""
 
 from heatsim.realtime.active_region import ActiveRegion
 from heatsim.realtime.fused import FusedStepper
