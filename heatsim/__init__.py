@@ -8,9 +8,9 @@ Public API (README.md, docs/CONTRACT.md), by wing:
   :func:`explicit_heat_bound`, and the solves :func:`make_heat_solve`
 - ``heatsim.dynamics``: source (Eq. 4-8), forces (Eq. 14-19), the closure registry
   :data:`CLOSURES` / :func:`register`, integrators and guards (Eq. 20-22)
-- ``heatsim.model``: :class:`HeatAnalogyModel`, :class:`ModelParameters`, :class:`ModelOptions`,
-  the load protocols :class:`ForceRamp`, :class:`StepHold`, :class:`DisplacementControl`, and
-  :class:`Trajectory`
+- ``heatsim.model``: :class:`HeatAnalogyModel`, its :class:`ModelState`, :class:`ModelParameters`,
+  :class:`ModelOptions`, the load protocols :class:`ForceRamp`, :class:`StepHold`,
+  :class:`DisplacementControl`, and :class:`Trajectory`
 - ``heatsim.realtime``: :class:`FusedStepper`, :class:`HapticSession`, :class:`ActiveRegion`
 - ``heatsim.errors``: the error and warning types (the base module, it imports nothing)
 
@@ -27,8 +27,8 @@ __version__ = "0.1.0"
 
 #: public name -> module that defines it
 _EXPORTS = {
-    "SurfaceMesh": "heatsim.geometry.mesh",
-    "GridMesh": "heatsim.geometry.mesh",
+    "SurfaceMesh": "heatsim.geometry.surface",
+    "GridMesh": "heatsim.geometry.grid",
     "heat_operator": "heatsim.heat.operators",
     "explicit_heat_bound": "heatsim.heat.operators",
     "make_heat_solve": "heatsim.heat.solves",
@@ -41,6 +41,7 @@ _EXPORTS = {
     "DisplacementControl": "heatsim.model.protocols",
     "Trajectory": "heatsim.model.trajectory",
     "HeatAnalogyModel": "heatsim.model.model",
+    "ModelState": "heatsim.model.state",
     "FusedStepper": "heatsim.realtime.fused",
     "HapticSession": "heatsim.realtime.haptic",
     "HapticInterface": "heatsim.realtime.haptic",

@@ -10,10 +10,10 @@ model by as many sub-steps as the stability bound (§5) and the speed limit
 The source follows the probe depth: F = K_H (probe - X_c) (the model's displacement-control
 convention), so q_c = F S_H / A_c (Eq. 4, §4 A).
 
-Speed: sub-steps go through `heatsim.realtime.fused.FusedStepper` when the model is covered (closures
-L, A with relaxation / explicit / steady heat), else through ``model.step``. The time step is
-computed once at construction for the deepest expected probe (`max_depth`), so an update never
-pays a stiffness-bound solve. Every update's wall time is recorded (`update_times`).
+Speed: sub-steps go through `heatsim.realtime.fused.FusedStepper` when the model is covered
+(closures L, A with relaxation / explicit / steady heat), else through ``model.step``. The time
+step is computed once at construction for the deepest expected probe (`max_depth`), so an update
+never pays a stiffness-bound solve. Every update's wall time is recorded (`update_times`).
 
 Sign: the returned vector is the contact force F_c the probe applies to the tissue (the
 toolkit's "reaction" of displacement control); a device renders ``-F_c`` to the hand.
@@ -26,8 +26,9 @@ import time
 
 import numpy as np
 
+from heatsim._compiled.guards import inverted_face
 from heatsim.errors import ParameterError, StabilityError
-from heatsim.realtime.fused import FusedStepper, inverted_face
+from heatsim.realtime.fused import FusedStepper
 
 __all__ = ["HapticSession", "HapticInterface"]
 
@@ -103,7 +104,7 @@ class HapticSession:
         for k in range(n_sub):
             target = p_old + ((k + 1) / n_sub) * (p_new - p_old)
             if self.stepper is not None:
-                vel = (target - m.P[c]) / h
+                vel = (target - m.state.P[c]) / h
                 reaction = self.stepper.advance(K_H * (target - self.X_c), h, target=target,
                                                 target_velocity=vel)
             else:
@@ -112,7 +113,7 @@ class HapticSession:
         self.n_updates += 1
         if (self.inversion_every and self._faces is not None
                 and self.n_updates % self.inversion_every == 0):
-            f = inverted_face(m.P, self._faces, self._n0, self._backend)
+            f = inverted_face(m.state.P, self._faces, self._n0, self._backend)
             if f >= 0:
                 raise StabilityError(
                     f"face {f} (nodes {self._faces[f].tolist()}) inverted at update "
