@@ -1,47 +1,55 @@
-"""Experiments: scenes, sweeps, runner, metrics, results store, regression checks and the
-`heatsim` command (experiments.cli:main).
+"""Experiments: scenes, sweeps, studies, runner, metrics, results store, regression checks and
+the `heatsim` command (experiments.cli:main).
 
     from experiments import load_scene, run_scene, load_sweep, run_sweep
     scene = load_scene("experiments/scenes/validation_superquadric.toml", quick=True)
     result = run_scene(scene)          # RunResult(row, curves, fields)
     runs = run_sweep(load_sweep("experiments/sweeps/fig5.toml"), "results/fig5", workers=2)
+
+The names are loaded on first use (PEP 562), so importing one module of the package (say
+``experiments.errors``) does not load the others, and this file imports none of them.
 """
 
-from experiments.report import reproduce, write_report
-from experiments.run.metrics import (
-    curve_l2_error,
-    field_errors,
-    nonlinearity_index,
-    stiffness_ratio,
-)
-from experiments.run.runner import RunResult, execute_run, run_scene
-from experiments.scene.scene import Scene, load_scene
-from experiments.scene.schema import SCHEMA, Field
-from experiments.studies.golden import check_golden, update_golden
-from experiments.sweep.driver import collect_metadata, run_sweep, summary_table
-from experiments.sweep.store import ResultStore
-from experiments.sweep.sweep import Sweep, load_sweep
+from __future__ import annotations
 
-__all__ = [
-    "Scene",
-    "load_scene",
-    "SCHEMA",
-    "Field",
-    "Sweep",
-    "load_sweep",
-    "RunResult",
-    "run_scene",
-    "execute_run",
-    "run_sweep",
-    "summary_table",
-    "collect_metadata",
-    "ResultStore",
-    "field_errors",
-    "curve_l2_error",
-    "stiffness_ratio",
-    "nonlinearity_index",
-    "check_golden",
-    "update_golden",
-    "write_report",
-    "reproduce",
-]
+import importlib
+
+#: public name -> module that defines it
+_EXPORTS = {
+    "Scene": "experiments.scene.scene",
+    "load_scene": "experiments.scene.scene",
+    "SCHEMA": "experiments.scene.schema",
+    "Field": "experiments.scene.schema",
+    "Sweep": "experiments.sweep.sweep",
+    "load_sweep": "experiments.sweep.sweep",
+    "RunResult": "experiments.run.result",
+    "RunContext": "experiments.run.context",
+    "run_scene": "experiments.run.runner",
+    "execute_run": "experiments.run.runner",
+    "run_sweep": "experiments.sweep.driver",
+    "summary_table": "experiments.sweep.driver",
+    "collect_metadata": "experiments.provenance",
+    "ResultStore": "experiments.sweep.store",
+    "field_errors": "experiments.run.metrics",
+    "curve_l2_error": "experiments.run.metrics",
+    "stiffness_ratio": "experiments.run.metrics",
+    "nonlinearity_index": "experiments.run.metrics",
+    "check_golden": "experiments.studies.golden",
+    "update_golden": "experiments.studies.golden",
+    "write_report": "experiments.report",
+    "reproduce": "experiments.reproduce",
+}
+
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'experiments' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -11,8 +11,10 @@ import sys
 from pathlib import Path
 
 from experiments.catalogue import FIGURES_DIR, REPO_ROOT, SHIPPED_SCENES, SHIPPED_SWEEPS
+from experiments.errors import RunFailed
+from experiments.run.context import RunContext
 from experiments.scene.scene import load_scene, tomllib
-from experiments.sweep.sweep import Sweep, file_hash, load_sweep
+from experiments.sweep.sweep import Sweep, load_sweep
 from heatsim.errors import HeatsimError
 
 __all__ = ["main", "build_parser", "REPO_ROOT", "SHIPPED_SWEEPS", "SHIPPED_SCENES"]
@@ -95,8 +97,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run only this suite (repeatable; default: all)")
     p = sub.add_parser("calibrate", help="fit closure parameters to an SVK reference",
                        description="Calibrate the free parameters of each closure against "
-                       "the St Venant-Kirchhoff reference of a scene or sweep "
-                       "(experiments.calibration.calibration); writes results/calibration/*.json.")
+                       "the St Venant-Kirchhoff reference of a scene or sweep, as a sweep of "
+                       "calibration runs (experiments.calibration); writes "
+                       "results/calibration/*.json.")
     p.add_argument("scene", help="scene or sweep file (TOML)")
     p.add_argument("--closure", action="append", metavar="C",
                    help="closure to calibrate (repeatable; default: the scene's)")
@@ -115,23 +118,23 @@ def _out_dir(args, name: str) -> Path:
     return Path(args.out) if getattr(args, "out", None) else Path("results") / name
 
 
-def _preflight(scenes) -> None:
-    """Build every scene's mesh, supports, contact and protocol before anything is written."""
-    from experiments.run.build import preflight
+def _context(args) -> RunContext:
+    """Calibration records from results/calibration; FEM solves cached in --out/fem_cache, or
+    the shared results/fem_cache."""
+    from experiments.calibration.records import CALIBRATION_DIR
 
-    for sc in scenes:
-        preflight(sc)
+    root = Path(args.out) if getattr(args, "out", None) else Path("results")
+    return RunContext(CALIBRATION_DIR, root / "fem_cache")
 
 
 def _cmd_run(args) -> int:
-    from experiments.sweep.driver import run_sweep, summary_table
+    from experiments.sweep.driver import preflight_sweep, run_sweep, summary_table
 
     scene = load_scene(args.scene, quick=args.quick, overrides=_parse_set(args.set))
-    _preflight([scene])
-    sweep = Sweep(scene.name, (scene,), {}, str(args.scene), str(args.scene),
-                  file_hash(args.scene), args.quick)
+    sweep = Sweep.from_scene(scene)
+    preflight_sweep(sweep)
     out = _out_dir(args, scene.name)
-    runs = run_sweep(sweep, out, progress=not args.no_progress)
+    runs = run_sweep(sweep, out, progress=not args.no_progress, context=_context(args))
     print(summary_table(runs))
     print(f"results in {out}")
     row = runs[runs["run_id"] == scene.run_id]
@@ -142,18 +145,18 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from experiments.sweep.driver import run_sweep, summary_table
+    from experiments.sweep.driver import preflight_sweep, run_sweep, summary_table
 
     if args.workers < 1:
         raise _BadInput(f"--workers must be >= 1, got {args.workers}")
     sweep = load_sweep(args.sweep, quick=args.quick)
-    _preflight(sweep.scenes)
+    preflight_sweep(sweep)
     out = _out_dir(args, sweep.name)
     if args.time_limit is not None and not args.time_limit > 0:
         raise _BadInput(f"--time-limit must be > 0, got {args.time_limit}")
     runs = run_sweep(sweep, out, workers=args.workers, dask=args.dask,
                      progress=not args.no_progress, retry_failed=args.retry_failed,
-                     time_limit=args.time_limit)
+                     time_limit=args.time_limit, context=_context(args))
     print(summary_table(runs, sweep.axes))
     print(f"results in {out}")
     n_failed = int((runs["status"] == "failed").sum()) if len(runs) else 0
@@ -180,12 +183,8 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_figures(args) -> int:
-    try:
-        from paper_figures import draw_all
-    except ImportError:
-        print("heatsim: figures are missing: paper_figures.draw_all is not available",
-              file=sys.stderr)
-        return 1
+    from paper_figures import draw_all
+
     out = args.out or str(REPORT_FIG_DIR)
     drawn = draw_all(args.results, out, strict=False)
     for files in drawn.values():
@@ -205,9 +204,9 @@ def _cmd_bench(args) -> int:
     """Run the benchmark suites; each writes its own CSV under the output folder."""
     import pandas as pd
 
+    from experiments.atomic import atomic_write_csv
     from experiments.studies import bench_realtime
     from experiments.studies.bench import run_bench
-    from experiments.sweep.store import atomic_write_csv
     from reference_fem.bench import run_fem_bench
 
     suites = args.suite or list(BENCH_SUITES)
@@ -233,22 +232,29 @@ def _cmd_bench(args) -> int:
 
 
 def _cmd_calibrate(args) -> int:
-    from experiments.calibration.calibration import calibrate_command
+    from experiments.calibration.command import calibrate_command
 
     if not Path(args.scene).exists():
         raise FileNotFoundError(f"scene or sweep file not found: {args.scene}")
-    records = calibrate_command(args.scene, quick=args.quick, out=args.out,
-                                closures=args.closure, progress=not args.no_progress,
-                                reference_level=args.reference_level)
+    try:
+        records = calibrate_command(args.scene, quick=args.quick, out=args.out,
+                                    closures=args.closure, progress=not args.no_progress,
+                                    reference_level=args.reference_level)
+    except RunFailed as exc:
+        print(f"heatsim: {exc}", file=sys.stderr)
+        return 1
+    first = ("name", "closure", "log_space", "bounds_factor", "cost", "evaluations", "status",
+             "message", "wall_time", "scene")
     for rec in records:
-        scalars = {k: v for k, v in rec.items() if isinstance(v, (int, float, str))}
+        keys = [k for k in first if k in rec] + [k for k in rec if k not in first]
+        scalars = {k: rec[k] for k in keys if isinstance(rec[k], (int, float, str))}
         print(", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
                         for k, v in scalars.items()))
     return 0
 
 
 def _cmd_reproduce(args) -> int:
-    from experiments.report import reproduce
+    from experiments.reproduce import reproduce
 
     return reproduce(quick=args.quick, workers=args.workers, dask=args.dask,
                      out=args.out or "results", progress=not args.no_progress)

@@ -1,8 +1,10 @@
-"""``heatsim reproduce``: run every shipped sweep and scene (and the speed-against-error study
-of experiments.studies.pareto when present), draw the figures, write REPORT.md.
+"""results/REPORT.md and the figures of ``heatsim reproduce`` (experiments.reproduce).
 
-:func:`write_report` builds results/REPORT.md from the results tables only (one section per
-results directory: status counts and the main metrics); its content is meant to be refined.
+:func:`write_report` builds results/REPORT.md from the results tables only: one section per
+results directory of plain scene runs (status counts and the main metrics), then each study's
+own section (the speed-against-error study's budgets and summary, the calibrations), written by
+the study from its tables (experiments.studies.kinds). :func:`draw_figures` draws what
+paper_figures can draw from the results and lists the figures.
 """
 
 from __future__ import annotations
@@ -14,10 +16,11 @@ from pathlib import Path
 
 import pandas as pd
 
+from experiments.atomic import atomic_write_text
 from experiments.catalogue import FIGURES_DIR
-from experiments.sweep.store import atomic_write_text
+from experiments.studies.kinds import study_kind
 
-__all__ = ["write_report", "reproduce", "draw_figures", "REPORT_METRICS"]
+__all__ = ["write_report", "draw_figures", "REPORT_METRICS"]
 
 #: metrics shown in the report tables, when present
 REPORT_METRICS = ("metric.hca.contact_displacement", "metric.hca.peak_force",
@@ -59,11 +62,17 @@ def write_report(results_dir: str | os.PathLike = "results", path=None,
              f"from `{root}` by `experiments.report.write_report`.", ""]
     if figures_note:
         parts += [figures_note, ""]
+    studies = []
     for runs_csv in sorted(root.glob("*/runs.csv")):
         name = runs_csv.parent.name
-        if name in ("golden", "pareto"):
+        if name == "golden":
             continue
         runs = pd.read_csv(runs_csv)
+        kinds = sorted(set(runs["study.kind"])) if "study.kind" in runs else ["scene"]
+        reports = [study_kind(k).report for k in kinds if study_kind(k).report is not None]
+        if reports:
+            studies += [rep(runs_csv.parent) for rep in reports]
+            continue
         parts += [f"## {name}", ""]
         if not len(runs):
             parts += ["(no runs)", ""]
@@ -81,14 +90,7 @@ def write_report(results_dir: str | os.PathLike = "results", path=None,
             parts.append(f"- {r['run_id']} {r['status']}: {str(r['message'])[:300]}")
         if len(failed):
             parts.append("")
-    try:
-        from experiments.studies.pareto import report_section
-    except ImportError:
-        report_section = None
-    if report_section is not None:
-        sec = report_section(root)
-        if sec:
-            parts += [sec, ""]
+    parts += [sec + "\n" for sec in studies if sec]
     root.mkdir(parents=True, exist_ok=True)
     atomic_write_text(path, "\n".join(parts) + "\n")
     return path
@@ -96,14 +98,9 @@ def write_report(results_dir: str | os.PathLike = "results", path=None,
 
 def draw_figures(results_dir, fig_dir=None) -> str:
     """Draw what paper_figures can draw; return a Markdown note (figures, captions, misses)."""
-    try:
-        from paper_figures import draw_all, figure_index
-    except ImportError:
-        note = "Figures are missing: `paper_figures.draw_all` is not available."
-        print(f"heatsim: {note}", file=sys.stderr)
-        return note
-    fig_dir = Path(fig_dir) if fig_dir else (
-        FIGURES_DIR)
+    from paper_figures import draw_all, figure_index
+
+    fig_dir = Path(fig_dir) if fig_dir else FIGURES_DIR
     drawn = draw_all(str(results_dir), str(fig_dir), strict=False)
     lines = [f"Figures drawn into `{fig_dir}`:", ""]
     for _name, png, caption in figure_index(fig_dir):
@@ -115,38 +112,3 @@ def draw_figures(results_dir, fig_dir=None) -> str:
             lines += [f"- {fig}: {item}" for item in items]
         print(f"heatsim: some figures are missing:\n{missing}", file=sys.stderr)
     return "\n".join(lines)
-
-
-def reproduce(quick: bool = False, workers: int = 1, dask=None, out="results",
-              progress: bool = True) -> int:
-    """Run every shipped sweep (then every shipped scene on its own), draw, report."""
-    from experiments.catalogue import SHIPPED_SCENES, SHIPPED_SWEEPS
-    from experiments.run.build import preflight
-    from experiments.scene.scene import load_scene
-    from experiments.sweep.driver import run_sweep, summary_table
-    from experiments.sweep.sweep import Sweep, file_hash, load_sweep
-
-    out = Path(out)
-    sweeps = [load_sweep(p, quick=quick) for p in sorted(SHIPPED_SWEEPS.glob("*.toml"))]
-    singles = []
-    for p in sorted(SHIPPED_SCENES.glob("*.toml")):
-        sc = load_scene(p, quick=quick)
-        singles.append(Sweep(sc.name, (sc,), {}, str(p), str(p), file_hash(p), quick))
-    names = [s.name for s in sweeps]
-    singles = [s for s in singles if s.name not in names]  # a sweep of that name wins
-    for sw in sweeps + singles:  # validate everything before running anything
-        for sc in sw.scenes:
-            preflight(sc)
-    for sw in sweeps + singles:
-        runs = run_sweep(sw, out / sw.name, workers=workers, dask=dask, progress=progress)
-        print(f"== {sw.name}\n{summary_table(runs, sw.axes)}")
-    try:  # the speed-against-error study (experiments.studies.pareto), when present
-        from experiments.studies.pareto import run_study
-    except ImportError:
-        run_study = None
-    if run_study is not None:
-        run_study(out / "pareto", quick=quick, progress=progress)
-    note = draw_figures(out, None if str(out) == "results" else out / "figures")
-    report = write_report(out, figures_note=note)
-    print(f"report: {report}")
-    return 0

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from experiments.calibration.records import calibrated_parameters, load_calibration
 from experiments.errors import SceneError
+from experiments.run.context import current
 from experiments.scene.scene import Scene
 from experiments.scene.schema import AUTO
 
@@ -19,6 +21,7 @@ __all__ = [
     "build_contact",
     "conductivity_field",
     "build_parameters",
+    "check_calibration_closure",
     "build_options",
     "build_protocol",
     "build_model",
@@ -122,8 +125,13 @@ def conductivity_field(scene: Scene, mesh):
     return k
 
 
-def build_parameters(scene: Scene, mesh):
-    """heatsim.ModelParameters (SI) from the scene's material and model keys."""
+def build_parameters(scene: Scene, mesh, calibration: dict | None = None):
+    """heatsim.ModelParameters (SI) from the scene's material and model keys.
+
+    With ``model.calibration`` set, the record ``calibration`` (default: read by name from the
+    current run context's calibration folder, experiments.run.context) is applied; its
+    closure must be model.closure.
+    """
     from heatsim.model.parameters import ModelParameters
 
     lumped = scene["model.mass"] == "lumped"
@@ -145,15 +153,18 @@ def build_parameters(scene: Scene, mesh):
     )
     name = scene["model.calibration"]
     if name:
-        from experiments.calibration.calibration import calibrated_parameters, load_calibration
-
-        record = load_calibration(name)
-        if record["closure"] != scene["model.closure"]:
-            raise SceneError(f"model.calibration = {name!r} was fitted for closure "
-                             f"{record['closure']!r}; model.closure is "
-                             f"{scene['model.closure']!r}")
+        record = calibration if calibration is not None else load_calibration(
+            name, current().calibration_dir)
+        check_calibration_closure(scene, record["closure"])
         params = calibrated_parameters(params, record)
     return params
+
+
+def check_calibration_closure(scene: Scene, closure: str) -> None:
+    """model.calibration must name a record fitted for model.closure."""
+    if closure != scene["model.closure"]:
+        raise SceneError(f"model.calibration = {scene['model.calibration']!r} was fitted for "
+                         f"closure {closure!r}; model.closure is {scene['model.closure']!r}")
 
 
 def build_options(scene: Scene):
@@ -163,6 +174,8 @@ def build_options(scene: Scene):
     heat_options = {}
     if scene["geometry.mesh"] == "triangle":
         heat_options["weights"] = scene["model.weights"]
+    if scene["model.relaxation_sweeps"] != AUTO:
+        heat_options["sweeps"] = scene["model.relaxation_sweeps"]
     return ModelOptions(
         closure=scene["model.closure"],
         saturation=scene["model.saturation"],
@@ -242,16 +255,25 @@ def build_solid(scene: Scene, surf):
                         grading=scene["references.grading"])
 
 
-def preflight(scene: Scene) -> None:
+def preflight(scene: Scene, pending: dict | None = None) -> None:
     """Build the mesh, supports, contact, parameters and protocol (cheap), so that scene
-    errors only found against the mesh (contact in B, node ids) are bad input, not runs."""
+    errors only found against the mesh (contact in B, node ids) are bad input, not runs.
+
+    ``pending`` : {calibration record name: closure} of records that a study run before this
+    scene will write; a scene naming one is checked against its closure instead of the file.
+    """
     from heatsim.errors import HeatsimError
 
+    name = scene["model.calibration"]
+    record = None
+    if name and name in (pending or {}):
+        check_calibration_closure(scene, pending[name])
+        record = {"closure": pending[name], "parameters": {}}
     try:
         mesh = build_mesh(scene)
         supports = build_supports(scene, mesh)
         contact = build_contact(scene, mesh)
-        build_parameters(scene, mesh)
+        build_parameters(scene, mesh, record)
         build_options(scene)
         build_protocol(scene)
     except SceneError:

@@ -1,9 +1,11 @@
-"""One run: scene -> model (+ FEM references) -> metrics; and the fail-safe worker wrapper.
+"""One run: the fail-safe worker wrapper, and the run function chosen by the scene.
 
-:func:`run_scene` is the real run function (heatsim + reference_fem). :func:`execute_run` is
-what executors call in a worker: it rebuilds the Scene, calls a run function, adds the scene
-parameters and the run id to the row, and turns any exception into a ``failed`` row, so a
-sweep goes on when one run fails.
+:func:`run_scene` is the default run function: it runs the study the scene names with
+``study.kind`` (experiments.studies.kinds: the surface model and its FEM references, a
+configuration of the speed-against-error study, a calibration). :func:`execute_run` is what
+executors call in a worker: it rebuilds the Scene, makes the task's run context current
+(experiments.run.context), calls a run function, adds the scene parameters and the run id to
+the row, and turns any exception into a ``failed`` row, so a sweep goes on when one run fails.
 """
 
 from __future__ import annotations
@@ -16,36 +18,12 @@ import sys
 import threading
 import time
 import traceback
-from dataclasses import dataclass, field
 
-import pandas as pd
-
+from experiments.run.context import active
+from experiments.run.result import CURVE_COLUMNS, CURVE_MODELS, RunResult, empty_curves
 from experiments.scene.scene import Scene
-from experiments.sweep.store import CURVE_COLUMNS
 
 __all__ = ["RunResult", "run_scene", "execute_run", "scene_columns", "CURVE_MODELS"]
-
-#: allowed values of curves.csv's model column
-CURVE_MODELS = ("hca", "mass_spring", "fem_linear", "fem_svk")
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """What a run function returns.
-
-    row : dict
-        ``status`` (ok | failed | unstable), ``message``, ``metric.*`` (deterministic numbers)
-        and ``time.*`` (wall-clock seconds, excluded from comparisons).
-    curves : DataFrame
-        Columns model, time, force, displacement (SI, contact, along the load direction).
-    fields : dict
-        Arrays of ``fields/<run_id>.npz`` (docs/CONTRACT.md), may be empty.
-    """
-
-    row: dict
-    curves: pd.DataFrame
-    fields: dict = field(default_factory=dict)
-
 
 #: one run at a time per process: simulate_scene captures warnings with the process-global
 #: warnings.catch_warnings, so concurrent runs in threads (a Dask worker) would mix messages
@@ -61,24 +39,28 @@ def _on_alarm(signum, frame):
 
 
 def scene_columns(scene: Scene) -> dict:
-    """The scene's parameters as dotted columns (SI), plus run_id and name."""
+    """The scene's parameters as dotted columns (SI), plus run_id and name (the study.* keys
+    only for a study's runs)."""
     cols = {"run_id": scene.run_id, "name": scene.name}
+    study = scene["study.kind"] != "scene"
     for k, v in scene.values.items():
-        if k not in ("name",):
+        if k != "name" and (study or not k.startswith("study.")):
             cols[k] = v
     return cols
 
 
 def run_scene(scene: Scene) -> RunResult:
-    """Run the heat-analogy model for ``scene`` and the FEM references it asks for."""
-    from experiments.run.simulate import simulate_scene
+    """Run what ``scene`` asks for: the run function of its ``study.kind``
+    (``"scene"``: the heat-analogy model and the FEM references it asks for)."""
+    from experiments.studies.kinds import study_kind
 
-    return simulate_scene(scene)
+    return study_kind(scene["study.kind"]).run(scene)
 
 
 def execute_run(task) -> dict:
-    """Worker entry point: ``task = (run_fn, scene_dict[, time_limit])`` -> plain-data result;
-    never raises. ``time_limit`` (s): a run still going after it is recorded as failed (SIGALRM
+    """Worker entry point: ``task = (run_fn, scene_dict[, time_limit[, context]])`` ->
+    plain-data result; never raises. ``context`` (a RunContext) is current during the run.
+    ``time_limit`` (s): a run still going after it is recorded as failed (SIGALRM
     in a process's main thread: serial and pool; elsewhere, e.g. in a Dask worker thread, the
     run goes to a child Python process that is killed at the limit, see `_execute_in_child`).
 
@@ -87,6 +69,7 @@ def execute_run(task) -> dict:
     """
     run_fn, scene_dict, *rest = task
     time_limit = rest[0] if rest else None
+    context = rest[1] if len(rest) > 1 else None
     scene = Scene.from_dict(scene_dict)
     row = scene_columns(scene)
     alarm = (time_limit is not None and hasattr(signal, "setitimer")
@@ -95,7 +78,7 @@ def execute_run(task) -> dict:
         return _execute_in_child(task, scene, row)
     t0 = time.perf_counter()
     try:
-        with _RUN_LOCK:
+        with _RUN_LOCK, active(context):
             if alarm:
                 old = signal.signal(signal.SIGALRM, _on_alarm)
                 signal.setitimer(signal.ITIMER_REAL, float(time_limit))
@@ -113,18 +96,18 @@ def execute_run(task) -> dict:
     except RunTimeout:
         out_row = {"status": "failed",
                    "message": f"RunTimeout: exceeded the per-run time limit of {time_limit:g} s"}
-        curves = pd.DataFrame(columns=CURVE_COLUMNS[1:])
+        curves = empty_curves()
         fields = {}
     except Exception as exc:  # a failed run is data, not a crash of the sweep
         tb = traceback.extract_tb(exc.__traceback__)
         where = f" [{tb[-1].filename.rsplit('/', 1)[-1]}:{tb[-1].lineno}]" if tb else ""
         out_row = {"status": "failed", "message": f"{type(exc).__name__}: {exc}{where}"}
-        curves = pd.DataFrame(columns=CURVE_COLUMNS[1:])
+        curves = empty_curves()
         fields = {}
     out_row["time.total"] = time.perf_counter() - t0
     row.update(out_row)
     if curves is None:
-        curves = pd.DataFrame(columns=CURVE_COLUMNS[1:])
+        curves = empty_curves()
     bad = set(curves["model"]) - set(CURVE_MODELS) if len(curves) else set()
     if bad:
         row["status"], row["message"] = "failed", f"unknown curve model(s) {sorted(bad)}"

@@ -1,7 +1,9 @@
 """The real run function: one scene through the heat-analogy model and its FEM references.
 
-:func:`simulate_scene` builds the model (experiments.run.build), runs the load protocol, runs the
-linear and/or SVK references at the peak load, and returns a RunResult with
+:func:`simulate_scene` (the run function of ``study.kind = "scene"``) builds the model
+(experiments.run.build), runs the load protocol, solves the linear and/or SVK references at the
+peak load (experiments.run.references, through the FEM cache of the run context), and returns a
+RunResult with
 
 - row: ``status`` (of the HCA run: ok, unstable, failed), ``status.fem_<kind>`` (ok or
   failed: a reference that cannot be solved, e.g. SVK past its limit point, is reported
@@ -24,18 +26,13 @@ import numpy as np
 import pandas as pd
 
 from experiments.run import metrics as M
-from experiments.run.build import (
-    build_model,
-    build_protocol,
-    build_solid,
-    build_supports,
-    fem_surface,
-    load_direction,
-)
-from experiments.run.runner import RunResult
+from experiments.run.build import build_model, build_protocol, conductivity_field, load_direction
+from experiments.run.references import run_reference
+from experiments.run.result import RunResult
 from experiments.scene.scene import Scene
+from experiments.studies.study import Study
 
-__all__ = ["simulate_scene", "compare_time", "run_reference"]
+__all__ = ["simulate_scene", "compare_time", "SCENE"]
 
 
 def compare_time(protocol) -> float:
@@ -47,49 +44,6 @@ def compare_time(protocol) -> float:
         t += seg.duration
         t_end = t
     return t_end
-
-
-def _fem_load(scene: Scene, d: np.ndarray):
-    from reference_fem.loads import DisplacementLoad, ForceLoad
-
-    peak = scene["load.peak"]
-    if scene["load.control"] == "force":
-        return ForceLoad(tuple(peak * d))
-    return DisplacementLoad(tuple(peak * d))
-
-
-def run_reference(scene: Scene, kind: str, mesh, contact: int):
-    """Solve one FEM reference ('linear' or 'svk'); returns (FEMResult, surface, u_ref (n,3))."""
-    from heatsim.geometry.mesh import SurfaceMesh
-    from reference_fem.loads import contact_patch
-    from reference_fem.materials import Material
-
-    surf = fem_surface(scene, mesh)
-    solid = build_solid(scene, surf)
-    supports = build_supports(scene, surf)
-    c_fem = contact if isinstance(mesh, SurfaceMesh) else int(
-        surf.nearest_node(mesh.points[contact]))
-    r = scene["contact.radius"]
-    patch = contact_patch(surf, c_fem, None if r == "auto" else r)
-    material = Material(scene["material.E"], scene["material.nu"])
-    load = _fem_load(scene, load_direction(scene))
-    order = scene["references.order"]
-    if kind == "linear":
-        from reference_fem.linear import solve_linear
-
-        res = solve_linear(solid, material, supports, patch, load, order=order)
-    else:
-        from reference_fem.svk import solve_svk
-
-        res = solve_svk(solid, material, supports, patch, load, order=order,
-                        n_steps=scene["references.svk_steps"])
-    u_fem = np.asarray(res.surface_displacement[-1])
-    if isinstance(mesh, SurfaceMesh):
-        u_ref = u_fem[: mesh.n_nodes]  # refined surfaces keep the HCA nodes first
-    else:
-        u_ref = M.interpolate_on_surface(mesh.points, np.asarray(surf.points),
-                                         np.asarray(surf.faces), u_fem)
-    return res, surf, u_ref
 
 
 def _warning_text(caught) -> str:
@@ -237,8 +191,6 @@ def _positions_at(traj, t: float) -> np.ndarray:
 
 
 def _fields(scene, model, traj, mesh, contact, supports, snap_times) -> dict:
-    from experiments.run.build import conductivity_field
-
     X = np.asarray(mesh.points)
     k = np.broadcast_to(np.asarray(conductivity_field(scene, mesh), float), (len(X),))
     faces = traj.faces if traj.faces is not None else np.zeros((0, 3), np.int64)
@@ -260,3 +212,9 @@ def _fields(scene, model, traj, mesh, contact, supports, snap_times) -> dict:
         if all(t in temps for t in ts):
             out["snapshots_temperature"] = np.stack([temps[t] for t in ts])
     return out
+
+
+
+#: the study of ``study.kind = "scene"``
+SCENE = Study("scene", simulate_scene, doc="the surface model and the FEM references the scene "
+              "asks for (experiments.run.simulate)")

@@ -1,7 +1,18 @@
 """Scenes: the schema of every key (units, ranges, defaults), loading a scene file and resolving
-it to SI, the unit table."""
+it to SI, the unit table. The names below load on first use (PEP 562)."""
 
-from experiments.scene.scene import Scene, load_scene, read_toml
-from experiments.scene.schema import SCHEMA, Field
+from __future__ import annotations
 
-__all__ = ["Scene", "load_scene", "read_toml", "SCHEMA", "Field"]
+import importlib
+
+_EXPORTS = {"Scene": "experiments.scene.scene", "load_scene": "experiments.scene.scene",
+            "read_toml": "experiments.scene.scene", "SCHEMA": "experiments.scene.schema",
+            "Field": "experiments.scene.schema"}
+
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'experiments.scene' has no attribute {name!r}")

@@ -21,8 +21,14 @@ from pathlib import Path
 from typing import Any
 
 from experiments.errors import SceneError
-from experiments.scene.schema import AUTO, SCHEMA, unknown_key_message, validate_value
-from experiments.scene.units import SEED_PRESET, unit_factor
+from experiments.scene.schema import (
+    AUTO,
+    SCHEMA,
+    flatten,
+    unknown_key_message,
+    validate_value,
+)
+from experiments.scene.units import SEED_PRESET, dimension_of, unit_factor
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -41,6 +47,9 @@ QUICK_LIMITS = {
     "references.n_layers": 2,
     "references.svk_steps": 4,
     "model.snapshots": 2,
+    "study.reference.level": 0,
+    "study.reference.order": 1,
+    "study.reference.n_layers": 2,
 }
 
 #: keys that do not change the computation (left out of the run id)
@@ -76,8 +85,11 @@ class Scene:
 
     @property
     def run_id(self) -> str:
-        """sha256 (first 16 hex digits) of the canonical JSON of the resolved scene."""
-        payload = {k: v for k, v in self.values.items() if k not in _NOT_HASHED}
+        """sha256 (first 16 hex digits) of the canonical JSON of the resolved scene (without
+        name, description and the keys marked ``hashed_at_default = False`` that have their
+        default)."""
+        payload = {k: v for k, v in self.values.items() if k not in _NOT_HASHED
+                   and (SCHEMA[k].hashed_at_default or v != SCHEMA[k].default)}
         return hashlib.sha256(canonical_json(payload).encode()).hexdigest()[:16]
 
     def to_dict(self) -> dict:
@@ -106,34 +118,6 @@ def read_toml(path: str | os.PathLike) -> dict:
         raise SceneError(f"{path}: invalid TOML: {exc}") from exc
     except IsADirectoryError as exc:
         raise SceneError(f"{path}: is a directory, not a scene file") from exc
-
-
-def _is_prefix(key: str) -> bool:
-    pre = key + "."
-    return any(k.startswith(pre) for k in SCHEMA)
-
-
-def flatten(data: Mapping, where: str = "", prefix: str = "") -> dict:
-    """Nested tables -> dotted keys; an unknown key raises with a did-you-mean hint.
-
-    A key may also be written dotted and quoted (``"model.damping" = 4``).
-    """
-    out: dict[str, Any] = {}
-    for k, v in data.items():
-        key = f"{prefix}{k}"
-        if key in SCHEMA:
-            out[key] = v
-        elif isinstance(v, Mapping) and _is_prefix(key):
-            out.update(flatten(v, where, key + "."))
-        elif "." in k:
-            parts = k.split(".")
-            nested: Any = v
-            for p in reversed(parts[1:]):
-                nested = {p: nested}
-            out.update(flatten({parts[0]: nested}, where, prefix))
-        else:
-            raise SceneError(unknown_key_message(key, where))
-    return out
 
 
 def _where(source: str) -> str:
@@ -176,8 +160,11 @@ def load_scene(spec: str | os.PathLike | Mapping, quick: bool = False,
         if k not in SCHEMA:
             raise SceneError(unknown_key_message(k, where + "override: "))
         given[k] = v
-    if quick:  # the hard caps of --quick apply last
+    if quick:  # the hard caps of --quick apply last (study.* keys only in a study's runs)
+        study = given.get("study.kind", SCHEMA["study.kind"].default) != "scene"
         for k, bound in QUICK_LIMITS.items():
+            if k.startswith("study.") and not study:
+                continue
             cur = given.get(k, SCHEMA[k].default)
             if isinstance(cur, int) and not isinstance(cur, bool) and cur > bound:
                 given[k] = bound
@@ -239,6 +226,9 @@ def _cross_check(v: dict, where: str) -> None:
     if v["supports.kind"] == "nodes" and not v["supports.nodes"]:
         raise SceneError(f"{where}supports.nodes must list at least one node with "
                          "supports.kind = 'nodes', got []")
+    if v["model.relaxation_sweeps"] != AUTO and v["model.heat"] != "relaxation":
+        raise SceneError(f"{where}model.relaxation_sweeps needs model.heat = 'relaxation', "
+                         f"got model.heat = {v['model.heat']!r}")
     if v["load.protocol"] == "step" and v["load.control"] != "force":
         raise SceneError(f"{where}load.protocol = 'step' needs load.control = 'force', got "
                          f"{v['load.control']!r}")
@@ -253,11 +243,7 @@ def _to_si(v: dict, given_keys) -> dict:
         if key not in given_keys:
             out[key] = x
             continue
-        dim = fld.dim
-        if dim == "load":
-            dim = "force" if v["load.control"] == "force" else "length"
-        elif dim == "load_rate":
-            dim = "force_rate" if v["load.control"] == "force" else "length_rate"
+        dim = dimension_of(fld.dim, v["load.control"])
         if key == "model.conductivity_map":
             s = unit_factor("length", length, force)
             x = [{rk: ([c * s for c in rv] if rk in ("lo", "hi", "centre") else

@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import difflib
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from experiments.errors import SceneError
+from experiments.scene.units import DIMENSIONS, LOAD_DIMENSIONS
 
-__all__ = ["Field", "SCHEMA", "SECTIONS", "validate_value", "unknown_key_message",
-           "schema_markdown"]
+__all__ = ["Field", "SCHEMA", "SECTIONS", "STUDY_KINDS", "validate_value",
+           "unknown_key_message", "flatten", "schema_markdown"]
 
 AUTO = "auto"
 
@@ -25,11 +27,12 @@ AUTO = "auto"
 class Field:
     """One scene key.
 
-    kind is one of ``float, int, bool, str, choice, floats, ints, strs, regions``; ``floats``
+    kind is one of ``float, int, bool, str, choice, floats, ints, strs, regions, cases``; ``floats``
     etc. are lists (``size`` fixes the length). ``auto`` allows the string "auto" besides a
     value. ``lo``/``hi`` bound numbers (``open_lo``/``open_hi`` exclude the bound).
     ``dim`` is the dimension name of experiments.scene.units (``"load"``: force or length, set by
-    ``load.control``).
+    ``load.control``). ``hashed_at_default = False``: the key is left out of the run id while it
+    has its default (keys added after results were stored keep those results' run ids).
     """
 
     key: str
@@ -45,6 +48,7 @@ class Field:
     size: int | None = None
     auto: bool = False
     spec: str = ""
+    hashed_at_default: bool = True
 
     def range_text(self) -> str:
         """The allowed values, as the error messages and the docs state them."""
@@ -56,6 +60,8 @@ class Field:
             return "true or false"
         if self.kind == "regions":
             return "a list of tables {shape = 'box'|'sphere', ..., factor > 0}"
+        if self.kind == "cases":
+            return "a list of tables {name = '...', set = {scene keys}}"
         parts = []
         if self.lo is not None or self.hi is not None:
             lo = "-inf" if self.lo is None else f"{self.lo:g}"
@@ -81,6 +87,8 @@ def _f(key, kind, default, doc, **kw) -> Field:
 
 
 _CLOSURES = ("L", "A", "T", "E", "W", "M")
+#: values of study.kind (experiments.studies.kinds.STUDIES has one Study for each)
+STUDY_KINDS = ("scene", "pareto", "calibration")
 _FIELDS = [
     # -- identity -------------------------------------------------------------------------
     _f("name", "str", "", "Scene name; default: the file stem. Names the output directory."),
@@ -147,7 +155,7 @@ _FIELDS = [
        dim="load_rate", lo=0.0, open_lo=True, spec="§3 F6, §8.21"),
     _f("load.peak", "float", 1.0, "Peak force or displacement magnitude.", dim="load",
        lo=0.0, open_lo=True),
-    _f("load.hold", "float", 0.0, "Hold time at the peak (s).", lo=0.0),
+    _f("load.hold", "float", 0.0, "Hold time at the peak (s).", dim="time", lo=0.0),
     _f("load.unload", "bool", False, "Ramp back to zero after the hold."),
     _f("load.protocol", "choice", "ramp", "'ramp' (ForceRamp / DisplacementControl) or 'step' "
        "(StepHold: the peak at once, held for load.hold).", choices=("ramp", "step")),
@@ -163,6 +171,9 @@ _FIELDS = [
     _f("model.heat", "choice", "auto", "Heat solve; 'auto' = the closure's default (steady; "
        "implicit for W).", choices=("auto", "steady", "implicit", "explicit", "relaxation"),
        spec="§4 table, §8.5"),
+    _f("model.relaxation_sweeps", "int", AUTO, "Relaxation heat solve: Jacobi sweeps per step "
+       "('auto': the solve's default, 1); needs model.heat = 'relaxation'.", lo=1, hi=1000,
+       auto=True, spec="§8.5", hashed_at_default=False),
     _f("model.anisotropy", "choice", "conservative", "Anisotropy form (matters only with a "
        "conductivity_map): conservative (harmonic-mean edge k, div(k grad T)) or literal "
        "laplacian(k T).", choices=("conservative", "literal"), spec="§4 table, §3 F5, §8.12"),
@@ -204,7 +215,7 @@ _FIELDS = [
     _f("model.thickness", "float", 0.01, "Thickness h (Eq. 5 source; lumped mass).",
        dim="length", lo=0.0, open_lo=True, spec="§8.9"),
     _f("model.dt", "float", AUTO, "Time step (s), or 'auto' (MODEL_SPEC §5 with safety).",
-       lo=0.0, open_lo=True, auto=True, spec="§5, §8.4"),
+       dim="time", lo=0.0, open_lo=True, auto=True, spec="§5, §8.4"),
     _f("model.safety", "float", 0.9, "Safety factor theta of the automatic time step.",
        lo=0.0, hi=1.0, open_lo=True, spec="§5"),
     _f("model.record_every", "int", 1, "Record the contact force/displacement every N steps.",
@@ -228,6 +239,57 @@ _FIELDS = [
     _f("references.plate_thickness", "float", 0.01, "Plate thickness of the plane's FEM solid.",
        dim="length", lo=0.0, open_lo=True),
     _f("references.svk_steps", "int", 10, "SVK load steps.", lo=1, hi=1000),
+    # -- study: what a run computes (docs/CONTRACT.md "Studies") --------------------------
+    _f("study.kind", "choice", "scene", "What a run computes: 'scene' the surface model and "
+       "the references it asks for; 'pareto' one configuration of the speed-against-error "
+       "study on one validation case (docs/SPEED_VS_ERROR.md); 'calibration' the free "
+       "parameters of model.closure fitted to SVK FEM. With 'scene' the other study.* keys "
+       "are unused.", choices=STUDY_KINDS, hashed_at_default=False),
+    _f("study.config", "str", "", "pareto: the configuration's name (a row of summary.csv).",
+       hashed_at_default=False),
+    _f("study.case", "str", "", "pareto: the validation case's name (the scene column of "
+       "pareto.csv).", hashed_at_default=False),
+    _f("study.model", "choice", "surface", "pareto: the model measured: the surface model "
+       "of model.* on geometry.*, or an FEM solve on references.* (fem_linear_prefactored: "
+       "one back-substitution with the stiffness factorised in advance).",
+       choices=("surface", "fem_linear", "fem_linear_prefactored", "fem_svk"),
+       hashed_at_default=False),
+    _f("study.repeats", "int", 3, "pareto: timed repeats of each update (the median is "
+       "reported).", lo=1, hi=100, hashed_at_default=False),
+    _f("study.hold", "float", 5.0, "pareto, calibration: longest hold of each level of the "
+       "quasi-static force staircase (s); a level ends at the §4 equilibrium.", dim="time",
+       lo=0.0, open_lo=True, spec="§4", hashed_at_default=False),
+    _f("study.reference.model", "choice", "svk", "pareto: the FEM reference every "
+       "configuration is measured against.", choices=("linear", "svk"),
+       hashed_at_default=False),
+    _f("study.reference.level", "int", 1, "pareto: FEM surface refinement level of the "
+       "reference.", lo=0, hi=4, hashed_at_default=False),
+    _f("study.reference.order", "int", 1, "pareto: element order of the reference.", lo=1,
+       hi=2, hashed_at_default=False),
+    _f("study.reference.n_layers", "int", 3, "pareto: radial layers of the reference.", lo=1,
+       hi=50, hashed_at_default=False),
+    _f("study.reference.grading", "float", 1.0, "pareto: radial layer grading of the "
+       "reference.", lo=0.0, open_lo=True, hashed_at_default=False),
+    _f("study.reference.surface_level", "int", 0, "pareto: geometry.level of the surface "
+       "net the reference is read on; every error is taken at its nodes.", lo=0, hi=6,
+       hashed_at_default=False),
+    _f("study.fit", "cases", [], "calibration: the fitted load cases, each a name and a "
+       "table of scene keys (scene units) applied to this scene.", spec="§9",
+       hashed_at_default=False),
+    _f("study.held_out", "cases", [], "calibration: load cases reported, not fitted.",
+       spec="§9", hashed_at_default=False),
+    _f("study.record", "str", "", "calibration: name of the calibration record written "
+       "(results/calibration/<name>.json, the name model.calibration takes; '' = "
+       "'<scene name>-<closure>').", hashed_at_default=False),
+    _f("study.max_evaluations", "int", 40, "calibration: most residual evaluations of the "
+       "fit (finite-difference Jacobian columns included).", lo=1, hi=100000,
+       hashed_at_default=False),
+    _f("study.levels", "choice", "last_four", "calibration: the SVK load steps fitted: "
+       "every (references.svk_steps // 4)-th step, the last four of them, or the final "
+       "load only.", choices=("last_four", "final"), hashed_at_default=False),
+    _f("study.equilibrium_force_tol", "float", AUTO, "calibration: force tolerance of the §4 "
+       "equilibrium that ends a staircase level ('auto': the model's default).", lo=0.0,
+       open_lo=True, auto=True, spec="§4", hashed_at_default=False),
 ]
 
 #: dotted key -> Field
@@ -324,6 +386,8 @@ def validate_value(field: Field, v: Any, where: str = "") -> Any:
         return out
     if k == "regions":
         return _validate_regions(field, v, where)
+    if k == "cases":
+        return _validate_cases(field, v, where)
     raise AssertionError(k)  # pragma: no cover
 
 
@@ -367,23 +431,70 @@ def _validate_regions(field: Field, v, where: str) -> list[dict]:
     return out
 
 
+def _validate_cases(field: Field, v, where: str) -> list[dict]:
+    """A list of {name, set}: unique non-empty names, ``set`` a table of scene keys (not
+    study.* or name); values are checked when the case's scene is loaded."""
+    key = field.key
+    if not isinstance(v, (list, tuple)):
+        raise SceneError(f"{where}{key} must be {field.range_text()}, got {v!r}")
+    out, names = [], set()
+    for idx, case in enumerate(v):
+        label = f"{where}{key}[{idx}]"
+        if not isinstance(case, Mapping) or set(case) - {"name", "set"} or "name" not in case:
+            raise SceneError(f"{label} must be a table {{name = '...', set = {{scene keys}}}}, "
+                             f"got {case!r}")
+        name = case["name"]
+        if not isinstance(name, str) or not name or name in names:
+            raise SceneError(f"{label}.name must be a non-empty string not used before, "
+                             f"got {name!r}")
+        names.add(name)
+        table = case.get("set", {})
+        if not isinstance(table, Mapping):
+            raise SceneError(f"{label}.set must be a table of scene keys, got {table!r}")
+        over = flatten(table, f"{label}.set: ")
+        bad = sorted(k for k in over if k == "name" or k.startswith("study."))
+        if bad:
+            raise SceneError(f"{label}.set: {bad[0]} cannot be set by a case")
+        out.append({"name": name, "set": over})
+    return out
+
+
+def _is_prefix(key: str) -> bool:
+    pre = key + "."
+    return any(k.startswith(pre) for k in SCHEMA)
+
+
+def flatten(data, where: str = "", prefix: str = "") -> dict:
+    """Nested tables -> dotted keys; an unknown key raises with a did-you-mean hint.
+
+    A key may also be written dotted and quoted (``"model.damping" = 4``).
+    """
+    out: dict[str, Any] = {}
+    for k, v in data.items():
+        key = f"{prefix}{k}"
+        if key in SCHEMA:
+            out[key] = v
+        elif isinstance(v, Mapping) and _is_prefix(key):
+            out.update(flatten(v, where, key + "."))
+        elif "." in k:
+            parts = k.split(".")
+            nested: Any = v
+            for p in reversed(parts[1:]):
+                nested = {p: nested}
+            out.update(flatten({parts[0]: nested}, where, prefix))
+        else:
+            raise SceneError(unknown_key_message(key, where))
+    return out
+
+
 def schema_markdown() -> str:
     """The scene schema as a Markdown table (the body of docs/SCENES.md)."""
     lines = ["| key | type / allowed | default | unit | MODEL_SPEC | meaning |",
              "|---|---|---|---|---|---|"]
-    unit_names = {"none": "", "length": "L", "force": "F", "stiffness": "F/L",
-                  "modulus": "F/L^2", "mass": "F s^2/L", "damping": "F s/L",
-                  "density": "F s^2/L^4", "conductivity": "L^2 (k/a: L^2/s)",
-                  "temperature": "F/L", "load": "F or L (load.control)",
-                  "load_rate": "F/s or L/s"}
     for f in _FIELDS:
         default = f.default if not isinstance(f.default, str) else f'"{f.default}"'
-        allowed = f.range_text()
-        if f.key == "model.dt":
-            unit = "s"
-        elif f.key == "load.hold":
-            unit = "s"
-        else:
-            unit = unit_names[f.dim]
-        lines.append(f"| `{f.key}` | {allowed} | `{default}` | {unit} | {f.spec} | {f.doc} |")
+        unit = (LOAD_DIMENSIONS[f.dim][2] if f.dim in LOAD_DIMENSIONS
+                else DIMENSIONS[f.dim].symbol)
+        lines.append(f"| `{f.key}` | {f.range_text()} | `{default}` | {unit} | {f.spec} | "
+                     f"{f.doc} |")
     return "\n".join(lines) + "\n"

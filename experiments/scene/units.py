@@ -2,25 +2,14 @@
 
 Inside the toolkit everything is SI. A scene may give lengths in cm and forces in kgf
 (``[units] length = "cm", force = "kgf"``); every dimensional key of the schema carries a
-dimension name, and :func:`to_si` multiplies by ``force_unit**p * length_unit**q`` for that
+dimension name, and loading a scene multiplies by ``force_unit**p * length_unit**q`` for that
 dimension. Time is always in seconds, so a time step, a hold time or a damping time scale
 ``m / gamma`` keeps its value.
 
-Dimensions (``F`` force unit, ``L`` length unit, time in s):
-
-========================  ==============  ============================================
-dimension                 factor          keys (examples)
-========================  ==============  ============================================
-length                    L               geometry.a, contact.radius
-force                     F               load.peak (force control)
-stiffness                 F / L           model.tether_stiffness, model.spring_stiffness
-modulus                   F / L^2         material.E
-mass                      F s^2 / L       model.mass (per node)
-damping                   F s / L         model.damping
-density                   F s^2 / L^4     material.density
-conductivity              L^2             model.conductivity (k / a is a diffusivity)
-temperature               F / L           model.T0 (k T is an energy, k ~ L^2)
-========================  ==============  ============================================
+The one unit table is :data:`DIMENSIONS` (``F`` the force unit, ``L`` the length unit):
+for example geometry.a is a length (L), material.E a modulus (F/L^2), model.mass a mass per node
+(F s^2/L), model.T0 a temperature (F/L: k T is an energy with k ~ L^2). docs/SCENES.md prints
+each key's unit from it.
 
 The conductivity is scaled so that the heat time scale ``a L^2 / k`` (MODEL_SPEC §3 F1) is
 the same in both unit systems with the capacity ``a`` unchanged.
@@ -33,12 +22,17 @@ m / gamma = 0.1 s is the same in both.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 __all__ = [
     "KGF",
     "LENGTH_UNITS",
     "FORCE_UNITS",
+    "Dimension",
     "DIMENSIONS",
+    "LOAD_DIMENSIONS",
     "SEED_PRESET",
+    "dimension_of",
     "unit_factor",
 ]
 
@@ -51,20 +45,39 @@ LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 #: Force units accepted in ``units.force``, in newtons.
 FORCE_UNITS = {"N": 1.0, "kgf": KGF}
 
-#: dimension name -> (exponent of the force unit, exponent of the length unit)
-DIMENSIONS: dict[str, tuple[int, int]] = {
-    "none": (0, 0),
-    "length": (0, 1),
-    "force": (1, 0),
-    "stiffness": (1, -1),
-    "modulus": (1, -2),
-    "mass": (1, -1),
-    "damping": (1, -1),
-    "density": (1, -4),
-    "conductivity": (0, 2),
-    "temperature": (1, -1),
-    "force_rate": (1, 0),
-    "length_rate": (0, 1),
+
+@dataclass(frozen=True)
+class Dimension:
+    """A value's dimension in scene units: ``F**force * L**length`` (time always in s)."""
+
+    force: int
+    length: int
+    symbol: str
+
+
+#: The unit table: dimension name -> exponents of the force and length units, and the unit
+#: as docs/SCENES.md prints it.
+DIMENSIONS: dict[str, Dimension] = {
+    "none": Dimension(0, 0, ""),
+    "time": Dimension(0, 0, "s"),
+    "length": Dimension(0, 1, "L"),
+    "force": Dimension(1, 0, "F"),
+    "stiffness": Dimension(1, -1, "F/L"),
+    "modulus": Dimension(1, -2, "F/L^2"),
+    "mass": Dimension(1, -1, "F s^2/L"),
+    "damping": Dimension(1, -1, "F s/L"),
+    "density": Dimension(1, -4, "F s^2/L^4"),
+    "conductivity": Dimension(0, 2, "L^2 (k/a: L^2/s)"),
+    "temperature": Dimension(1, -1, "F/L"),
+    "force_rate": Dimension(1, 0, "F/s"),
+    "length_rate": Dimension(0, 1, "L/s"),
+}
+
+#: Dimensions set by ``load.control``: name -> (under force control, under displacement
+#: control, the unit as docs/SCENES.md prints it).
+LOAD_DIMENSIONS: dict[str, tuple[str, str, str]] = {
+    "load": ("force", "length", "F or L (load.control)"),
+    "load_rate": ("force_rate", "length_rate", "F/s or L/s"),
 }
 
 #: Defaults set by ``units.preset = "seed"`` (values in seed units: cm, kgf, s).
@@ -79,6 +92,19 @@ SEED_PRESET: dict[str, object] = {
 }
 
 
+def dimension_of(dim: str, control: str = "force") -> str:
+    """The dimension of a schema ``dim`` under ``load.control = control`` ("load" and
+    "load_rate" follow the control; every other name is itself).
+
+    >>> dimension_of("load", "displacement")
+    'length'
+    """
+    if dim in LOAD_DIMENSIONS:
+        by_force, by_displacement, _ = LOAD_DIMENSIONS[dim]
+        return by_force if control == "force" else by_displacement
+    return dim
+
+
 def unit_factor(dimension: str, length: str = "m", force: str = "N") -> float:
     """Factor that converts a value of ``dimension`` from (length, force) units to SI.
 
@@ -87,5 +113,5 @@ def unit_factor(dimension: str, length: str = "m", force: str = "N") -> float:
     >>> unit_factor("length", "cm", "N")
     0.01
     """
-    p, q = DIMENSIONS[dimension]
-    return FORCE_UNITS[force] ** p * LENGTH_UNITS[length] ** q
+    d = DIMENSIONS[dimension]
+    return FORCE_UNITS[force] ** d.force * LENGTH_UNITS[length] ** d.length

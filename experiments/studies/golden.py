@@ -28,10 +28,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from experiments.atomic import atomic_write_csv
 from experiments.catalogue import GOLDEN_DIR as _GOLDEN_DIR
 from experiments.errors import SceneError
 from experiments.scene.scene import load_scene, read_toml
-from experiments.sweep.store import atomic_write_csv
 
 __all__ = ["GOLDEN_DIR", "GoldenCase", "CheckReport", "load_cases", "quantities",
            "default_tolerance", "check_golden", "update_golden", "CURVE_FRACTIONS"]

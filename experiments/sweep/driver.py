@@ -7,75 +7,57 @@ flight. The tables are consolidated at the end, and also when the sweep is inter
 
 from __future__ import annotations
 
-import datetime as _dt
 import os
-import platform
-import subprocess
 import sys
 import time
-from importlib import metadata as _md
-from pathlib import Path
 
 import pandas as pd
 
-from experiments.catalogue import REPO_ROOT
+from experiments.provenance import collect_metadata, utc_now
+from experiments.run.context import RunContext
 from experiments.run.runner import execute_run, run_scene
+from experiments.studies.kinds import study_kind
 from experiments.sweep.executors import WorkerLost, make_executor
 from experiments.sweep.store import ResultStore
 from experiments.sweep.sweep import Sweep
 
-__all__ = ["run_sweep", "collect_metadata", "summary_table", "git_state"]
-
-_PACKAGES = ("numpy", "scipy", "pandas", "scikit-fem", "meshio", "tqdm", "dask",
-             "distributed", "numba", "pyamg", "heatsim")
+__all__ = ["run_sweep", "summary_table", "preflight_sweep", "pending_records"]
 
 
-def git_state(repo: str | os.PathLike | None = None) -> dict:
-    """{"commit": sha or None, "dirty": bool or None} of the repository holding this code."""
-    repo = Path(repo or REPO_ROOT)
-    try:
-        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True,
-                             text=True, timeout=10, check=True).stdout.strip()
-        st = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                            cwd=repo, capture_output=True, text=True, timeout=10,
-                            check=True).stdout
-        return {"commit": sha, "dirty": bool(st.strip())}
-    except (OSError, subprocess.SubprocessError):
-        return {"commit": None, "dirty": None}
+def preflight_sweep(sweep: Sweep, pending: dict | None = None) -> None:
+    """Check every scene of ``sweep`` before anything runs or is written: the scene's build
+    (experiments.run.build.preflight) and its study's own check. ``pending``: {calibration
+    record: closure} written by sweeps run before this one."""
+    from experiments.run.build import preflight
+
+    for sc in sweep.scenes:
+        preflight(sc, pending)
+        study = study_kind(sc["study.kind"])
+        if study.preflight is not None:
+            study.preflight(sc)
 
 
-def collect_metadata(sweep: Sweep | None = None, command: list[str] | None = None,
-                     extra: dict | None = None) -> dict:
-    """Provenance of a results directory (metadata.json)."""
-    versions = {}
-    for p in _PACKAGES:
-        try:
-            versions[p] = _md.version(p)
-        except _md.PackageNotFoundError:
-            versions[p] = None
-    meta = {
-        "git": git_state(),
-        "versions": versions,
-        "python": sys.version.split()[0],
-        "platform": platform.platform(),
-        "command": list(sys.argv if command is None else command),
-        "cpu_count": os.cpu_count(),
-        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-    }
-    if sweep is not None:
-        meta.update({"sweep": sweep.name, "sweep_file": sweep.source, "base_scene": sweep.base,
-                     "sweep_hash": sweep.hash, "quick": sweep.quick,
-                     "axes": sweep.axes, "run_ids": sweep.run_ids})
-    meta.update(extra or {})
-    return meta
+def pending_records(sweeps) -> dict:
+    """{calibration record name: closure} that the runs of ``sweeps`` write."""
+    out = {}
+    for sw in sweeps:
+        for sc in sw.scenes:
+            provides = study_kind(sc["study.kind"]).provides
+            if provides is not None:
+                out.update(provides(sc))
+    return out
 
 
 def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
               run_fn=None, progress: bool = True, retry_failed: bool = False,
               command: list[str] | None = None,
-              time_limit: float | None = None) -> pd.DataFrame:
+              time_limit: float | None = None,
+              context: RunContext | None = None) -> pd.DataFrame:
     """Run every scene of ``sweep`` not yet stored under ``out``; return runs.csv as a frame.
+
+    After the runs, the finishing step of each study in the sweep (experiments.studies.kinds)
+    derives its tables from the stored runs; what it reports goes into metadata.json under
+    ``study``.
 
     Parameters
     ----------
@@ -95,6 +77,9 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
     time_limit : float, optional
         Seconds per run; a run still going is stored as failed with its message (serial and
         pool executors; see :func:`experiments.run.runner.execute_run`).
+    context : RunContext, optional
+        Where runs find calibration records and cache FEM solves (default: results/calibration,
+        no cache).
     """
     if time_limit is not None and not (float(time_limit) > 0):
         from heatsim.errors import ParameterError
@@ -126,7 +111,7 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
     ex = make_executor(min(workers, max(len(todo), 1)), dask)
     t0 = time.perf_counter()
     try:
-        tasks = [(s.run_id, (run_fn, s.to_dict(), time_limit)) for s in todo]
+        tasks = [(s.run_id, (run_fn, s.to_dict(), time_limit, context)) for s in todo]
         for rid, res in ex.map_unordered(execute_run, tasks):
             if isinstance(res, WorkerLost):
                 counts["lost"] += 1
@@ -148,9 +133,17 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
             print(f"heatsim: {counts['lost']} run(s) not finished (a worker died); rerun to "
                   "resume", file=sys.stderr)
         runs, _ = store.consolidate({s.run_id for s in sweep.scenes})
-        meta["finished"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        meta["finished"] = utc_now()
         meta["counts"] = counts
         meta["elapsed_s"] = time.perf_counter() - t0
+        store.write_metadata(meta)
+    finished = {}
+    for kind in sorted({s["study.kind"] for s in sweep.scenes}):
+        finish = study_kind(kind).finish
+        if finish is not None:
+            finished[kind] = finish(sweep, store, context or RunContext())
+    if finished:
+        meta["study"] = finished
         store.write_metadata(meta)
     return runs
 
@@ -158,17 +151,13 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
 def _scene_units(row, key: str):
     """A runs.csv (SI) value of ``key`` in the units the scene was written in."""
     from experiments.scene.schema import SCHEMA
-    from experiments.scene.units import unit_factor
+    from experiments.scene.units import dimension_of, unit_factor
 
     v = row[key]
     fld = SCHEMA.get(key)
     if fld is None or not isinstance(v, (int, float)) or isinstance(v, bool):
         return v
-    dim = fld.dim
-    if dim in ("load", "load_rate"):
-        force = row.get("load.control", "force") == "force"
-        dim = {"load": "force" if force else "length",
-               "load_rate": "force_rate" if force else "length_rate"}[dim]
+    dim = dimension_of(fld.dim, row.get("load.control", "force"))
     if dim == "none":
         return v
     return v / unit_factor(dim, row.get("units.length", "m"), row.get("units.force", "N"))

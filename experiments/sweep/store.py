@@ -7,81 +7,36 @@ Layout under ``results/<name>/`` (docs/CONTRACT.md)::
     runs.csv, curves.csv   consolidated from runs/ (sorted by run_id), atomically
     metadata.json          provenance
 
-Every file is written to a temporary file in the same directory and moved into place with
-:func:`os.replace`, so a kill leaves either the old file or the new one, never half a file.
+Every file is written by the one atomic writer (:mod:`experiments.atomic`: a temporary file in
+the same directory moved into place), so a kill leaves either the old file or the new one.
 A run counts as stored once its record exists; the fields file is written before the record.
 """
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from experiments.atomic import (
+    atomic_save_npz,
+    atomic_write_csv,
+    atomic_write_json,
+    atomic_write_text,
+    json_default,
+)
+from experiments.run.result import CURVE_COLUMNS
+
 __all__ = [
-    "atomic_write_bytes",
-    "atomic_write_text",
-    "atomic_write_json",
-    "atomic_write_csv",
-    "atomic_save_npz",
     "ResultStore",
     "CURVE_COLUMNS",
     "order_columns",
+    "finite_or_none",
 ]
-
-CURVE_COLUMNS = ["run_id", "model", "time", "force", "displacement"]
-
-
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same directory + os.replace."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
-def atomic_write_text(path, text: str) -> None:
-    atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
-def atomic_write_json(path, obj) -> None:
-    atomic_write_text(path, json.dumps(obj, indent=1, sort_keys=True, default=_json_default))
-
-
-def atomic_write_csv(path, df: pd.DataFrame) -> None:
-    buf = io.StringIO()
-    df.to_csv(buf, index=False, float_format="%.17g")
-    atomic_write_text(path, buf.getvalue())
-
-
-def atomic_save_npz(path, **arrays) -> None:
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    atomic_write_bytes(path, buf.getvalue())
 
 
 def order_columns(columns) -> list[str]:
@@ -131,6 +86,14 @@ class ResultStore:
         with open(self.runs_dir / f"{run_id}.json", encoding="utf-8") as fh:
             return json.load(fh)
 
+    def load_fields(self, run_id: str) -> dict:
+        """The arrays of ``fields/<run_id>.npz`` (empty when the run stored none)."""
+        path = self.fields_dir / f"{run_id}.npz"
+        if not path.exists():
+            return {}
+        with np.load(path, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+
     def write_record(self, run_id: str, row: dict, curves: pd.DataFrame | None,
                      fields: dict | None = None) -> None:
         """Store one finished run: fields first, then the record that marks it done."""
@@ -141,7 +104,7 @@ class ResultStore:
             for c in CURVE_COLUMNS[1:]:
                 cdict[c] = curves[c].tolist()
         rec = {"row": {k: _cell(v) for k, v in row.items()}, "curves": cdict}
-        text = json.dumps(rec, sort_keys=True, default=_json_default)
+        text = json.dumps(rec, sort_keys=True, default=json_default)
         atomic_write_text(self.runs_dir / f"{run_id}.json", text)
 
     def consolidate(self, run_ids=None) -> tuple[pd.DataFrame, pd.DataFrame]:

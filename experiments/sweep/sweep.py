@@ -24,6 +24,7 @@ runs that resolve to the same scene (same run id) are kept once.
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import itertools
 import math
@@ -60,6 +61,13 @@ class Sweep:
     @property
     def run_ids(self) -> list[str]:
         return [s.run_id for s in self.scenes]
+
+    @classmethod
+    def from_scene(cls, scene: Scene) -> Sweep:
+        """The sweep of one scene (``heatsim run``, and each shipped scene of ``reproduce``):
+        named after the scene, hashed over its file."""
+        return cls(scene.name, (scene,), {}, scene.source, scene.source,
+                   file_hash(scene.source), scene.quick)
 
 
 def file_hash(*paths) -> str:
@@ -163,7 +171,6 @@ def load_sweep(path: str | os.PathLike, quick: bool = False) -> Sweep:
     where = f"{path}: "
     for k in data:
         if k not in _SWEEP_KEYS:
-            import difflib
             close = difflib.get_close_matches(k, _SWEEP_KEYS, n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else ""
             raise SceneError(f"{where}unknown sweep key '{k}'{hint}")

@@ -1,4 +1,5 @@
-"""Speed-against-error study (experiments.studies.pareto) and its figure (paper_figures.pareto)."""
+"""Speed-against-error study (experiments.studies.pareto) and its figure (paper_figures.pareto).
+Every path is absolute (no dependence on the cwd)."""
 
 import warnings
 
@@ -7,9 +8,17 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose
 
-from experiments.calibration.calibration import CaseModel, Reference, quasi_static_response
+from experiments.calibration.case_model import CaseModel
+from experiments.calibration.staircase import quasi_static_response
+from experiments.calibration.target import Reference
+from experiments.catalogue import SHIPPED_SCENES, SHIPPED_SWEEPS
 from experiments.scene.scene import load_scene
-from experiments.studies import pareto as PA
+from experiments.studies.pareto import measure as PM
+from experiments.studies.pareto import study as PS
+from experiments.studies.pareto import tables as PA
+from experiments.sweep.sweep import load_sweep
+
+CONTACT_RADIUS = 0.0095
 
 
 def test_pareto_front_marks_the_non_dominated_points():
@@ -46,23 +55,50 @@ def test_summary_and_budget_table():
     assert "| 1 ms | fast | 50.5 %" in md
 
 
+def test_the_study_is_data():
+    """pareto.toml holds the configurations x cases of docs/SPEED_VS_ERROR.md."""
+    sw = load_sweep(SHIPPED_SWEEPS / "pareto.toml")
+    configs = list(dict.fromkeys(s["study.config"] for s in sw.scenes))
+    assert len(configs) == 22
+    assert configs[:2] == ["A-paper", "A-cal"]
+    assert len(sw.scenes) == 22 * 4
+    assert {s["study.kind"] for s in sw.scenes} == {"pareto"}
+    by = {(s["study.config"], s["study.case"]): s for s in sw.scenes}
+    s = by[("A-cal-relax5-L1", "tensile_large")]
+    assert (s["model.heat"], s["model.relaxation_sweeps"], s["geometry.level"]) == (
+        "relaxation", 5, 1)
+    assert (s["load.direction"], s["load.peak"], s["model.calibration"]) == (
+        "tensile", 0.2, "pareto-A")
+    assert by[("fem-svk-L0-2layers", "compressive_small")]["references.n_layers"] == 2
+    ref = PM.reference_scene(by[("fem-svk-L0-2layers", "compressive_small")])
+    assert (ref["references.level"], ref["references.n_layers"], ref["geometry.level"]) == (
+        1, 3, 0)
+    assert ref["study.kind"] == "scene"
+    quick = load_sweep(SHIPPED_SWEEPS / "pareto.toml", quick=True)
+    assert len(quick.scenes) == 5 * 2
+    cal = load_sweep(SHIPPED_SWEEPS / "pareto_calibration.toml")
+    assert sorted(s["study.record"] for s in cal.scenes) == ["pareto-A", "pareto-M", "pareto-T"]
+    assert {c["name"] for c in cal.scenes[0]["study.held_out"]} == {
+        "other_direction", "other_magnitude", "other_contact", "other_shape"}
+
+
 @pytest.fixture(scope="module")
 def small_scene():
-    return load_scene("experiments/scenes/validation_superquadric.toml",
+    return load_scene(SHIPPED_SCENES / "validation_superquadric.toml",
                       overrides={"geometry.n_u": 10, "geometry.n_v": 10,
-                                 "contact.radius": PA.CONTACT_RADIUS})
+                                 "contact.radius": CONTACT_RADIUS, "study.kind": "pareto",
+                                 "study.repeats": 1})
 
 
 @pytest.mark.parametrize("scale", [1.0, 1.1])
 def test_surface_run_against_a_model_made_reference(small_scene, scale):
-    cfg = PA.Configuration("A-paper", "surface", "A", calibrated=False)
-    cm = CaseModel(small_scene, "A", {"heat": "steady"})
+    cm = CaseModel(small_scene, "A")
     down = np.array([0.0, 0.0, -1.0])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         d, U, _ = quasi_static_response(cm.model(), (0.01, 0.02), down)
         ref = Reference("self", np.array([0.01, 0.02]), scale * d, scale * U, down)
-        r = PA._surface_run(cfg, small_scene, ref, np.asarray(cm.mesh.points), None, 1, 5.0)
+        r = PM.surface_run(small_scene, ref, np.asarray(cm.mesh.points))
     assert r["status"] == "ok"
     assert r["equilibrium"]
     rel = np.sqrt(np.mean(np.sum(U**2, axis=1))) / abs(d[-1])  # rms |u| / |u_contact|
@@ -71,6 +107,45 @@ def test_surface_run_against_a_model_made_reference(small_scene, scale):
     assert r["time_update"] > 0
     assert r["time_step"] > 0
     assert r["n_nodes"] == 102
+
+
+def test_finishing_step_builds_the_tables_from_stored_runs(tmp_path):
+    """Stored rows of two configurations x two cases -> pareto.csv in sweep order, the
+    summary, front and budgets; a missing run leaves its configuration incomplete."""
+    from experiments.run.context import RunContext
+    from experiments.sweep.store import ResultStore
+    from experiments.sweep.sweep import Sweep
+
+    scenes = []
+    for cfg, model in (("A-paper", "surface"), ("fem-linear-L0", "fem_linear")):
+        for case, peak in (("small", 0.05), ("large", 0.2)):
+            scenes.append(load_scene(SHIPPED_SCENES / "validation_superquadric.toml",
+                                     overrides={"study.kind": "pareto", "study.config": cfg,
+                                                "study.model": model, "study.case": case,
+                                                "load.peak": peak}))
+    sweep = Sweep("pareto", tuple(scenes))
+    store = ResultStore(tmp_path)
+    store.create()
+    for i, sc in enumerate(scenes[:-1]):  # the last run is not stored
+        row = {"status": "ok", "message": "", "metric.pareto.field_rms": 0.1 * (i + 1),
+               "metric.pareto.contact": -0.01, "metric.pareto.curve_rms": 0.0,
+               "metric.pareto.field_max": 0.2, "metric.pareto.n_steps": 10,
+               "time.update": 1e-3 * (i + 1), "time.step": 1e-4, "time.curve": 1e-2}
+        store.write_record(sc.run_id, row, None)
+    out = PS.finish(sweep, store, RunContext())
+    assert out["tables"] == ["budgets.csv", "front.csv", "pareto.csv", "summary.csv"]
+    rows = pd.read_csv(tmp_path / "pareto.csv")
+    assert rows["config"].tolist() == ["A-paper", "A-paper", "fem-linear-L0", "fem-linear-L0"]
+    assert rows["scene"].tolist() == ["small", "large", "small", "large"]
+    assert rows["status"].tolist() == ["ok", "ok", "ok", "missing"]
+    assert_allclose(rows["error"], [0.1, 0.2, 0.3, np.nan])
+    assert_allclose(rows["contact_abs"][:3], 0.01)
+    assert rows["kind"].tolist() == ["surface", "surface", "fem", "fem"]
+    assert rows["fem"].fillna("").tolist() == ["", "", "linear", "linear"]
+    summary = pd.read_csv(tmp_path / "summary.csv").set_index("config")
+    assert_allclose(summary.loc["A-paper", "error"], 0.15)
+    assert bool(summary.loc["A-paper", "complete"])
+    assert not bool(summary.loc["fem-linear-L0", "complete"])
 
 
 def test_figure_reads_results_only(tmp_path):
@@ -93,10 +168,10 @@ def test_figure_reports_missing_results(tmp_path):
 
 
 def test_report_section_from_summary_file(tmp_path):
-    assert PA.report_section(tmp_path) == ""
+    assert PA.report_section(tmp_path / "pareto") == ""
     (tmp_path / "pareto").mkdir()
     PA.summarise(_rows()).to_csv(tmp_path / "pareto" / "summary.csv", index=False)
-    text = PA.report_section(tmp_path)
+    text = PA.report_section(tmp_path / "pareto")
     assert text.startswith("## Speed against error")
     assert "| 10 ms | mid | 20.5 %" in text
     assert "| slow | 500 ms |" in text

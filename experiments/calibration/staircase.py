@@ -1,0 +1,101 @@
+"""The quasi-static force staircase: a load curve of a surface model at equilibrium.
+
+:class:`Staircase` holds each force level until the MODEL_SPEC §4 equilibrium (or ``hold``
+seconds), continuing from the previous level; :func:`quasi_static_response` runs it and reads
+the contact displacement at each level and the final surface field. Calibration fits these
+curves to FEM and the speed-against-error study measures them.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from heatsim.errors import ParameterError
+from heatsim.model.protocols import Protocol, Segment
+
+__all__ = ["Staircase", "kinematic_ramp", "quasi_static_response", "unit_direction"]
+
+
+def unit_direction(direction) -> np.ndarray:
+    """``direction`` as a unit 3-vector; ParameterError for anything else."""
+    d = np.asarray(direction, dtype=float).reshape(-1)
+    n = float(np.linalg.norm(d)) if d.shape == (3,) else 0.0
+    if d.shape != (3,) or not math.isfinite(n) or n == 0:
+        raise ParameterError(f"direction: must be a non-zero 3-vector; got {direction!r}")
+    return d / n
+
+
+@dataclass(frozen=True)
+class Staircase(Protocol):
+    """Force levels ``forces`` (N, increasing magnitudes), each applied and held for ``hold`` s;
+    a hold ends early at the §4 equilibrium, so the curve is quasi-static. ``ramp`` (s) ramps
+    into each level (kinematic contacts, :func:`kinematic_ramp`)."""
+
+    forces: tuple
+    hold: float
+    direction: np.ndarray = field(default=(0.0, 0.0, -1.0))
+    ramp: float = 0.0
+    kind = "force"
+
+    def __post_init__(self):
+        f = tuple(float(x) for x in self.forces)
+        if not f or any(not (math.isfinite(x) and x > 0) for x in f):
+            raise ParameterError(f"forces: expected positive finite levels; got {self.forces!r}")
+        if not (math.isfinite(self.hold) and self.hold > 0):
+            raise ParameterError(f"hold: allowed range (0, inf); got {self.hold!r}")
+        object.__setattr__(self, "forces", f)
+        object.__setattr__(self, "direction", unit_direction(self.direction))
+        if not (math.isfinite(self.ramp) and self.ramp >= 0):
+            raise ParameterError(f"ramp: allowed range [0, inf); got {self.ramp!r}")
+        segs, prev = [], 0.0
+        for x in f:
+            if self.ramp > 0:
+                segs.append(Segment("ramp", float(self.ramp), prev, x))
+            segs.append(Segment("hold", float(self.hold), x, x))
+            prev = x
+        object.__setattr__(self, "segments", tuple(segs))
+
+    @property
+    def level_ends(self) -> np.ndarray:
+        """End time of each level (s)."""
+        return (self.hold + self.ramp) * np.arange(1, len(self.forces) + 1)
+
+
+def kinematic_ramp(model, forces, fraction: float = 0.5) -> float:
+    """Ramp time (s) into each level for a kinematic contact (closure T), so that the contact
+    moves at most ``fraction`` of the shortest edge per step (the §5 motion guard rejects a
+    jump of more than one edge length); 0 for force-driven contacts."""
+    if not model.closure.kinematic_contact:
+        return 0.0
+    f = np.abs(np.diff(np.r_[0.0, np.asarray(forces, float)]))
+    jump = float(f.max()) / model.K_H
+    dt = model.time_step_bound(float(np.max(np.abs(forces))))[0]
+    if model.options.dt is not None:
+        dt = model.options.dt
+    n = math.ceil(jump / (fraction * model.L_min))
+    return 0.0 if n <= 1 else n * dt
+
+
+def quasi_static_response(model, forces, direction, hold: float = 5.0):
+    """Run a :class:`Staircase` through ``model``: (contact displacement (k,), final surface
+    displacement (n, 3), trajectory). Levels that did not reach equilibrium are flagged in
+    ``trajectory.equilibrium`` (last level) and ``status``."""
+    prot = Staircase(tuple(forces), hold, direction, kinematic_ramp(model, forces))
+    ends = prot.level_ends
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        traj = model.simulate(prot, output_times=list(ends), record_every=10 ** 9,
+                              on_instability="return")
+    keys = np.asarray(sorted(traj.positions))
+    c = model.contact
+    d_hat = prot.direction
+    d = np.empty(len(ends))
+    for k, t in enumerate(ends):
+        key = float(keys[np.argmin(np.abs(keys - t))])
+        d[k] = float((traj.positions[key][c] - model.X[c]) @ d_hat)
+    U = np.asarray(traj.final_positions) - model.X
+    return d, U, traj

@@ -1,0 +1,123 @@
+"""FEM solves cached by the content of the problem they solve.
+
+Runs that pose the same FEM problem (the same solid, supports, contact patch, material, load,
+element order and load steps) share one solve, whatever scene, sweep or study they come from:
+the key (:func:`problem_key`) is the sha256 of the problem's arrays and numbers, of the solve
+kind, and of :func:`code_digest` (the source of ``reference_fem`` and the versions of numpy,
+scipy and scikit-fem), so that a change to the solver never reads an old result. An entry is
+``<cache>/<key>.npz`` (the :class:`reference_fem.FEMResult` arrays, its scalars and ``info``
+as JSON, and the warnings the solve emitted, which a hit emits again), written atomically. A
+file that does not read back is a miss (the solve is redone and the file rewritten). Failed
+solves are not cached.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import json
+import warnings
+from functools import lru_cache
+from importlib import metadata as _md
+from pathlib import Path
+
+import numpy as np
+
+from experiments.atomic import atomic_save_npz, json_default
+
+__all__ = ["code_digest", "problem_key", "load_solve", "save_solve"]
+
+_ARRAYS = ("force", "displacement", "surface_displacement", "newton_iterations",
+           "load_factors", "contact_reaction", "support_reaction", "step_wall_times")
+_SCALARS = ("wall_time", "model", "order", "n_dofs", "n_tets")
+
+
+@lru_cache(maxsize=1)
+def code_digest() -> str:
+    """sha256 of reference_fem's source files and of the numerical libraries' versions."""
+    h = hashlib.sha256()
+    spec = importlib.util.find_spec("reference_fem")
+    for root in spec.submodule_search_locations:
+        for path in sorted(Path(root).rglob("*.py")):
+            h.update(str(path.relative_to(root)).encode())
+            h.update(path.read_bytes())
+    for dist in ("numpy", "scipy", "scikit-fem"):
+        try:
+            h.update(f"{dist}={_md.version(dist)}".encode())
+        except _md.PackageNotFoundError:  # pragma: no cover
+            h.update(f"{dist}=?".encode())
+    return h.hexdigest()
+
+
+def _update(h, *items) -> None:
+    for x in items:
+        if isinstance(x, np.ndarray):
+            a = np.ascontiguousarray(x)
+            h.update(f"{a.dtype.str}{a.shape}".encode())
+            h.update(a.tobytes())
+        else:
+            h.update(repr(x).encode())
+        h.update(b"|")
+
+
+def problem_key(kind: str, problem) -> str:
+    """Content hash of solving ``problem`` (experiments.run.references.FEMProblem) by
+    ``kind`` ("linear" | "svk")."""
+    h = hashlib.sha256()
+    s, p, load = problem.solid, problem.patch, problem.load
+    columns = np.zeros(0, np.int64) if s.columns is None else np.asarray(s.columns, np.int64)
+    _update(h, code_digest(), kind, problem.order,
+            problem.svk_steps if kind == "svk" else 0,
+            np.asarray(s.points, np.float64), np.asarray(s.tets, np.int64),
+            np.asarray(s.surface_to_fem, np.int64), s.kind, columns,
+            np.asarray(problem.supports, np.int64),
+            int(p.node), np.asarray(p.nodes, np.int64), np.asarray(p.faces, np.int64),
+            float(p.area), float(p.radius),
+            float(problem.material.E), float(problem.material.nu),
+            type(load).__name__, tuple(float(c) for c in getattr(
+                load, "force", getattr(load, "displacement", ()))),
+            getattr(load, "components", ""))
+    return h.hexdigest()[:32]
+
+
+def save_solve(cache_dir, key: str, res, caught=()) -> None:
+    """Store ``res`` (FEMResult) and the warnings ``caught`` (``warnings.WarningMessage``)."""
+    cache_dir = Path(cache_dir)
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    meta = {k: getattr(res, k) for k in _SCALARS}
+    meta["info"] = res.info
+    meta["warnings"] = [[w.category.__module__, w.category.__qualname__, str(w.message)]
+                        for w in caught]
+    arrays = {k: np.asarray(getattr(res, k)) for k in _ARRAYS}
+    atomic_save_npz(cache_dir / f"{key}.npz",
+                    meta=np.array(json.dumps(meta, default=json_default)), **arrays)
+
+
+def load_solve(cache_dir, key: str):
+    """The cached FEMResult of ``key``, its warnings emitted again; None on a miss."""
+    from reference_fem.result import FEMResult
+
+    path = Path(cache_dir) / f"{key}.npz"
+    if not path.exists():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in _ARRAYS}
+            meta = json.loads(str(z["meta"]))
+        res = FEMResult(**arrays, **{k: meta[k] for k in _SCALARS}, info=meta["info"])
+    except (OSError, ValueError, KeyError, TypeError):  # unreadable: recompute
+        return None
+    for module, qualname, message in meta["warnings"]:
+        warnings.warn(message, _warning_class(module, qualname), stacklevel=2)
+    return res
+
+
+def _warning_class(module: str, qualname: str) -> type[Warning]:
+    try:
+        cls = importlib.import_module(module)
+        for part in qualname.split("."):
+            cls = getattr(cls, part)
+    except (ImportError, AttributeError):
+        return UserWarning
+    return cls if isinstance(cls, type) and issubclass(cls, Warning) else UserWarning
