@@ -205,9 +205,13 @@ def _cmd_bench(args) -> int:
     import pandas as pd
 
     from experiments.atomic import atomic_write_csv
-    from experiments.studies import bench_realtime
     from experiments.studies.bench import run_bench
+    from experiments.studies.bench_haptic import run_active_region_bench, run_haptic_bench
+    from experiments.studies.bench_scaling import run_dense_gauss_bench, run_scaling_bench
     from reference_fem.bench import run_fem_bench
+
+    realtime = {"scaling": run_scaling_bench, "dense_gauss": run_dense_gauss_bench,
+                "haptic": run_haptic_bench, "active_region": run_active_region_bench}
 
     suites = args.suite or list(BENCH_SUITES)
     out = _out_dir(args, "bench")
@@ -220,7 +224,7 @@ def _cmd_bench(args) -> int:
             df = run_fem_bench(args.quick)
             atomic_write_csv(out / "fem.csv", df)
         else:
-            df = getattr(bench_realtime, f"run_{suite}_bench")(args.quick, out)
+            df = realtime[suite](args.quick, out)
         if suite != "model":
             with pd.option_context("display.width", 200, "display.max_columns", 30):
                 print(f"-- {suite}")

@@ -11,11 +11,9 @@ written atomically to ``<out>/heatsim.csv``. Timings are wall-clock on whatever 
 
 from __future__ import annotations
 
-import argparse
 import os
 import platform
 import statistics
-import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -23,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from experiments.atomic import atomic_write_csv
 from heatsim.errors import MeshQualityWarning
 from heatsim.geometry.shapes import (
     resolution_for_nodes,
@@ -34,7 +33,7 @@ from heatsim.heat.operators import heat_operator
 from heatsim.model import HeatAnalogyModel
 from heatsim.model.parameters import ModelOptions, ModelParameters
 
-__all__ = ["run_bench", "fit_exponent", "DenseGaussHeatSolve", "main"]
+__all__ = ["run_bench", "fit_exponent", "DenseGaussHeatSolve"]
 
 HEAT_SOLVES = ("steady", "implicit", "explicit", "relaxation")
 CLOSURES = ("A", "L")
@@ -163,18 +162,6 @@ def fit_exponent(df: pd.DataFrame, n_min=4_000) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _atomic_csv(df, path: Path):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".csv", dir=path.parent)
-    os.close(fd)
-    try:
-        df.to_csv(tmp, index=False)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-
-
 def run_bench(quick: bool = False, out: Path | str = Path("results/bench"),
               progress: bool = True) -> pd.DataFrame:
     """Run the benchmark; print the table; write ``<out>/heatsim.csv``; return the table.
@@ -255,7 +242,8 @@ def run_bench(quick: bool = False, out: Path | str = Path("results/bench"),
                                                                              + 1e-4)))),
                        note="numpy.linalg.solve of the dense free-node system every step")
     df = pd.DataFrame(rows)
-    _atomic_csv(df, out / "heatsim.csv")
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_csv(out / "heatsim.csv", df)
     if progress:
         with pd.option_context("display.width", 200, "display.max_columns", 30):
             print(df[["heat_solve", "closure", "mesh", "n_nodes", "seconds_per_step",
@@ -274,16 +262,3 @@ def run_bench(quick: bool = False, out: Path | str = Path("results/bench"),
                       f"{d.seconds_per_step.iloc[0] / s.seconds_per_step.iloc[0]:.1f}x")
         print(f"wrote {out / 'heatsim.csv'}")
     return df
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="heatsim-bench", description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="small sizes, under a minute")
-    ap.add_argument("--out", default="results/bench", help="output folder")
-    a = ap.parse_args(argv)
-    run_bench(a.quick, Path(a.out))
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())

@@ -36,15 +36,49 @@ def test_every_case_has_a_reference_file_with_tolerances():
         assert (ref.loc[ref["quantity"] == "status", "value"] == "ok").all()
 
 
+def covered(cases) -> dict[str, set]:
+    """What the cases exercise, from their resolved scenes: closures (and "S" for saturation),
+    the heat solve each model really uses, surface nets, anisotropy forms, FEM references."""
+    from experiments.run.build import build_options
+    from experiments.scene.scene import load_scene
+
+    out = {"closure": set(), "heat": set(), "mesh": set(), "anisotropy": set(), "fem": set()}
+    for c in cases:
+        sc = load_scene(c.scene, quick=True, overrides=c.overrides, name=c.name)
+        out["closure"].add(sc["model.closure"])
+        if sc["model.saturation"]:
+            out["closure"].add("S")
+        out["heat"].add(build_options(sc).heat_kind)
+        out["mesh"].add(sc["geometry.mesh"])
+        out["anisotropy"].add(sc["model.anisotropy"])
+        out["fem"].update(sc["references.models"])
+    return out
+
+
+#: what results/golden/cases.toml says its cases cover
+CLAIMED = {"closure": {"L", "A", "T", "E", "W", "S"},
+           "heat": {"steady", "implicit", "explicit", "relaxation"},
+           "mesh": {"grid", "triangle"}, "anisotropy": {"conservative", "literal"},
+           "fem": {"linear", "svk"}}
+
+
 def test_golden_cases_cover_closures_heat_solves_nets_and_fem():
-    text = (GOLDEN_DIR / "cases.toml").read_text()
-    for word in ['"L"', '"T"', '"E"', '"W"', "saturation", '"explicit"', '"implicit"',
-                 '"relaxation"', '"grid"', '"triangle"', '"literal"']:
-        assert word in text, word
-    names = {c.name for c in load_cases(GOLDEN_DIR)}
-    fem = [pd.read_csv(GOLDEN_DIR / f"{n}.csv")["quantity"] for n in names]
+    cases = load_cases(GOLDEN_DIR)
+    cov = covered(cases)
+    for kind, claimed in CLAIMED.items():
+        assert claimed <= cov[kind], (kind, claimed - cov[kind])
+    # and each FEM reference is really compared in a golden file
+    fem = [pd.read_csv(GOLDEN_DIR / f"{c.name}.csv")["quantity"] for c in cases]
     assert any(q.str.startswith("metric.fem_svk").any() for q in fem)
     assert any(q.str.startswith("metric.fem_linear").any() for q in fem)
+
+
+def test_coverage_check_sees_a_case_go_missing():
+    cases = load_cases(GOLDEN_DIR)
+    without = [c for c in cases if c.name != "W_relaxation_triangle"]
+    cov = covered(without)
+    assert "W" not in cov["closure"]
+    assert "relaxation" not in cov["heat"]
 
 
 def test_check_passes_on_the_unchanged_model(gdir):

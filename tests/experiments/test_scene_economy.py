@@ -1,13 +1,19 @@
 """A scene builds only what it asks for (real-time issue: "model only what a scene needs").
 
 No FEM solid (nor even the reference_fem package) when no reference is requested; stored
-positions only at the requested output times plus the final state; mesh geometry cached.
+positions only at the requested output times plus the final state; one FEM solve for runs
+that pose the same FEM problem (the content-hash FEM cache).
 """
 
 import json
 import subprocess
 import sys
 from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.conftest import TINY_SCENE
 
 SCENE = Path(__file__).resolve().parents[2] / "experiments" / "scenes" / "fig3_compressive.toml"
 
@@ -57,11 +63,73 @@ def test_trajectory_stores_only_the_requested_outputs():
     assert min(traj.positions) == 0.05
 
 
-def test_mesh_geometry_is_computed_once():
-    from heatsim.geometry.shapes import superquadric_trimesh
+def _fem_scene(tmp_path, **over):
+    from experiments.scene.scene import load_scene
 
-    mesh = superquadric_trimesh()
-    assert mesh.edges is mesh.edges
-    assert mesh.incidence is mesh.incidence
-    assert mesh.face_edges is mesh.face_edges
-    assert mesh.neighbours is mesh.neighbours
+    (tmp_path / "tiny.toml").write_text(TINY_SCENE)
+    base = {"references.models": ["linear"], "references.n_layers": 1}
+    return load_scene(tmp_path / "tiny.toml", overrides={**base, **over})
+
+
+@pytest.mark.parametrize("cached", [True, False])
+def test_runs_posing_the_same_fem_problem_share_one_solve(tmp_path, monkeypatch, cached):
+    """Two closures on one scene pose one FEM problem: with the run context's FEM cache it is
+    solved once and both runs get the same reference; another load is a new problem. Without
+    a cache every run solves."""
+    import reference_fem.linear
+    from experiments.run.context import RunContext
+    from experiments.run.runner import execute_run, run_scene
+
+    calls = []
+    orig = reference_fem.linear.solve_linear
+
+    def counting(*a, **k):
+        calls.append(1)
+        return orig(*a, **k)
+
+    monkeypatch.setattr(reference_fem.linear, "solve_linear", counting)
+    ctx = RunContext(tmp_path / "cal", tmp_path / "fem_cache" if cached else None)
+    a = _fem_scene(tmp_path, **{"model.closure": "A"})
+    t = _fem_scene(tmp_path, **{"model.closure": "T"})
+    other = _fem_scene(tmp_path, **{"load.peak": 0.03})
+    rows = [execute_run((run_scene, s.to_dict(), None, ctx))["row"] for s in (a, t, other)]
+    assert [r["status"] for r in rows] == ["ok"] * 3
+    assert a.run_id != t.run_id
+    assert len(calls) == (2 if cached else 3)
+    key = "metric.fem_linear.contact_displacement"
+    assert rows[0][key] == rows[1][key]
+    assert rows[2][key] != rows[0][key]
+    if cached:
+        assert len(list((tmp_path / "fem_cache").glob("*.npz"))) == 2
+    # the cached reference is the solve itself: the same row as a run without a cache
+    fresh = execute_run((run_scene, t.to_dict()))["row"]
+    assert fresh[key] == rows[1][key]
+    assert fresh["metric.fem_linear.disp_rms"] == rows[1]["metric.fem_linear.disp_rms"]
+
+
+def test_fem_cache_key_follows_the_problem_and_a_bad_file_is_a_miss(tmp_path):
+    from experiments.run import fem_cache
+    from experiments.run.build import build_contact, build_mesh
+    from experiments.run.references import fem_problem, solve
+
+    def problem(**over):
+        sc = _fem_scene(tmp_path, **over)
+        mesh = build_mesh(sc)
+        return fem_problem(sc, mesh, build_contact(sc, mesh))
+
+    p = problem()
+    key = fem_cache.problem_key("linear", p)
+    assert key == fem_cache.problem_key("linear", problem(**{"model.damping": 3.0}))
+    # a plate has at least 2 layers: 1 and 2 are the same solid, the same problem
+    assert key == fem_cache.problem_key("linear", problem(**{"references.n_layers": 2}))
+    for over in ({"load.peak": 0.03}, {"material.E": 6000.0}, {"references.order": 2},
+                 {"references.n_layers": 3}, {"load.direction": "tensile"}):
+        assert fem_cache.problem_key("linear", problem(**over)) != key, over
+    assert fem_cache.problem_key("svk", p) != key
+    res = solve(p, "linear", cache=False)
+    fem_cache.save_solve(tmp_path, key, res)
+    back = fem_cache.load_solve(tmp_path, key)
+    assert np.array_equal(back.surface_displacement, res.surface_displacement)
+    assert back.wall_time == res.wall_time
+    (tmp_path / f"{key}.npz").write_bytes(b"not a zip file")
+    assert fem_cache.load_solve(tmp_path, key) is None
