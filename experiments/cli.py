@@ -204,7 +204,8 @@ def _cmd_bench(args) -> int:
     """Run the benchmark suites; each writes its own CSV under the output folder."""
     import pandas as pd
 
-    from experiments.atomic import atomic_write_csv
+    from experiments.atomic import atomic_write_csv, atomic_write_json
+    from experiments.provenance import collect_metadata
     from experiments.studies.bench import run_bench
     from experiments.studies.bench_haptic import run_active_region_bench, run_haptic_bench
     from experiments.studies.bench_scaling import run_dense_gauss_bench, run_scaling_bench
@@ -231,6 +232,8 @@ def _cmd_bench(args) -> int:
                 print(df.to_string(index=False))
         frames.append(df.assign(suite=suite))
     atomic_write_csv(out / "bench.csv", pd.concat(frames, ignore_index=True))
+    atomic_write_json(out / "metadata.json",
+                      collect_metadata(extra={"suites": suites, "quick": args.quick}))
     print(f"results in {out} (one CSV per suite; bench.csv: every suite, one row per case)")
     return 0
 

@@ -176,3 +176,27 @@ def test_schema_doc_is_up_to_date():
 
     doc = (Path(__file__).resolve().parents[2] / "docs" / "SCENES.md").read_text()
     assert schema_markdown() in doc, "docs/SCENES.md is stale: regenerate the key table"
+
+
+def test_study_kinds_are_the_studies():
+    """Every value of study.kind has a Study, and every Study a value."""
+    from experiments.studies.kinds import STUDIES
+
+    assert set(SCHEMA["study.kind"].choices) == set(STUDIES)
+    assert all(s.kind == k and callable(s.run) for k, s in STUDIES.items())
+
+
+def test_new_keys_at_their_default_keep_the_run_id():
+    """study.* and model.relaxation_sweeps leave the run id alone at their defaults, and change
+    it when set."""
+    from experiments.scene.scene import load_scene
+
+    base = {"geometry": {"shape": "plane"}}
+    a = load_scene(base)
+    assert load_scene({**base, "study": {"kind": "scene"}}).run_id == a.run_id
+    assert load_scene({**base, "study": {"kind": "pareto"}}).run_id != a.run_id
+    relax = {**base, "model": {"heat": "relaxation"}}
+    assert load_scene({**relax, "model": {"heat": "relaxation", "relaxation_sweeps": 5}}
+                      ).run_id != load_scene(relax).run_id
+    with pytest.raises(SceneError, match="relaxation_sweeps needs model.heat"):
+        load_scene({**base, "model": {"relaxation_sweeps": 5}})
