@@ -1,2 +1,4 @@
-"""Studies built on the runner: the speed-against-error (Pareto) study, the golden regression
-checks and the benchmarks."""
+"""Studies: what a run can compute besides a plain scene (``study.kind``: the Study type in
+``study``, the list of them in ``kinds``; the speed-against-error study in ``pareto/``), the
+golden regression checks (``golden``) and the benchmarks (``bench``, ``bench_common``,
+``bench_scaling``, ``bench_haptic``). This file imports nothing."""
