@@ -37,7 +37,7 @@ class ParameterError(HeatsimError, ValueError):
 
 
 class TimeStepError(ParameterError):
-    """A requested time step above the stability bound of MODEL_SPEC §5.
+    """A requested time step above the stability bound of docs/MODEL.md §5.
 
     The message names the node, its mass, damping and stiffness bound, and the bound.
     """
@@ -68,12 +68,15 @@ class SolverError(HeatsimError, RuntimeError):
 
 
 class MeshQualityWarning(UserWarning):
-    """A mesh that works but loses a property, e.g. negative cotangent weights (MODEL_SPEC §6)."""
+    """A mesh that works but loses a property, e.g. negative cotangent weights.
+
+    See docs/MODEL.md §6.
+    """
 
 
 class DriftWarning(UserWarning):
-    """The literal closure drifts: the mean speed does not decay (MODEL_SPEC §3 F3, §4 L)."""
+    """The literal closure drifts: the mean speed does not decay (docs/MODEL.md §3 F3, §4 L)."""
 
 
 class SnapThroughWarning(UserWarning):
-    """The contact's thermal negative stiffness exceeds half the tether (MODEL_SPEC §4 A, §6)."""
+    """The contact's thermal negative stiffness exceeds half the tether (docs/MODEL.md §4 A, §6)."""

@@ -1,5 +1,5 @@
 """Fig. 4: anisotropic (inhomogeneous) plane and superquadric, low-conductivity regions red,
-in both anisotropy forms side by side (MODEL_SPEC §3 F5 predicts they differ).
+in both anisotropy forms side by side (docs/MODEL.md §3 F5 predicts they differ).
 
 Reads ``results/fig4/`` (or ``results/fig4_plane/``, ``results/fig4_superquadric/``, or any
 set whose scene name starts with ``fig4``): for each ``model.anisotropy`` in (literal,
@@ -40,7 +40,7 @@ FIGURES = {NAME: (
     "(Eq. 10/12, laplacian of kT); second row: the conservative form div(k grad T); both "
     "with the heat solve named at the left. Bottom: |displacement| of each node (log "
     "scale) against its distance from the contact, low-k nodes red, for transient and "
-    "steady heat; MODEL_SPEC F5 predicts that at steady state only the conservative form "
+    "steady heat; docs/MODEL.md §3 F5 predicts that at steady state only the conservative form "
     "keeps the low-k region undeformed.")}
 
 

@@ -1,5 +1,5 @@
 """Fig. 5: load-displacement curves for damping 1..10 under a force ramp (paper axes), and
-the quasi-static and FEM curves of the same scene (MODEL_SPEC §3 F6).
+the quasi-static and FEM curves of the same scene (docs/MODEL.md §3 F6).
 
 Reads ``results/fig5/`` (runs.csv, curves.csv): the ``hca`` curve of each ramp run, one per
 damping value of the paper (1, 2, 4, 5, 6, 7, 9, 10 in the scene's units); the quasi-static
@@ -26,7 +26,7 @@ FIGURES = {NAME: (
     "model under a constant-rate force ramp for damping 1, 2, 4, 5, 6, 7, 9, 10 (right to "
     "left, as in the paper). (b) The same scene loaded quasi-statically, beside the linear "
     "and St Venant-Kirchhoff FEM references; the ramp curves of the smallest and largest "
-    "damping are repeated in grey. MODEL_SPEC F6: the damping spread is a transient lag.")}
+    "damping are repeated in grey. docs/MODEL.md §3 F6: the damping spread is a transient lag.")}
 
 
 def _damping_units(row) -> str:

@@ -28,7 +28,7 @@ METRIC_PREFERENCE = ("disp_rms", "disp_rel_rms", "curve_l2")
 FIGURES = {NAME: (
     "Error of the HCA model against the linear (left) and SVK (right) FEM references over "
     "the damping x conductivity grid: RMS nodal displacement error relative to the FEM "
-    "contact displacement. MODEL_SPEC F1 predicts no dependence on the isotropic "
+    "contact displacement. docs/MODEL.md §3 F1 predicts no dependence on the isotropic "
     "conductivity at steady state.")}
 
 

@@ -1,5 +1,5 @@
 """Validation: surface displacement against geodesic distance from the contact, for each
-closure and both FEM references (MODEL_SPEC §9: Boussinesq-like 1/r near the load versus
+closure and both FEM references (docs/MODEL.md §9: Boussinesq-like 1/r near the load versus
 closure A's r^-2 and T's log decay).
 
 Reads the result set of the closure comparison (``results/closures/`` by default; any set
@@ -55,7 +55,7 @@ def geodesic_distance(points: np.ndarray, faces: np.ndarray, source: int) -> np.
 
 
 def load_direction(row) -> np.ndarray:
-    """Unit load direction of a run: -z for compressive, +z for tensile (MODEL_SPEC §7)."""
+    """Unit load direction of a run: -z for compressive, +z for tensile (docs/MODEL.md §7)."""
     tensile = str(row.get("load.direction", "compressive")) == "tensile"
     return np.array([0.0, 0.0, 1.0 if tensile else -1.0])
 

@@ -99,7 +99,7 @@ MODEL_STYLE = {
     "fem_svk": {"color": "#ff7f0e", "linestyle": "-.", "label": "FEM SVK"},
 }
 
-#: colour and marker of each closure (MODEL_SPEC §4)
+#: colour and marker of each closure (docs/MODEL.md §4)
 CLOSURE_STYLE = {
     "L": {"color": "#7f7f7f", "marker": "x", "label": "HCA L (literal)"},
     "A": {"color": "black", "marker": "o", "label": "HCA A (tethered)"},

@@ -1,10 +1,10 @@
-"""FEM references on scikit-fem: linear elasticity and St Venant-Kirchhoff (FEM_NOTES).
+"""FEM references on scikit-fem: linear elasticity and St Venant-Kirchhoff (docs/FEM.md).
 
 Build a solid whose boundary nodes are a heatsim SurfaceMesh's nodes (``radial_solid``,
 ``extruded_plate``, ``solid_from_file``), choose supports and a contact patch by surface node
 ids, and solve with ``solve_linear`` or ``solve_svk``; both return a ``FEMResult`` whose
 surface displacements are in the SurfaceMesh's node order. ``reference_solid`` and
-``REFERENCE`` give the discretisation chosen by the convergence study (docs/FEM_REFERENCE.md);
+``REFERENCE`` give the discretisation chosen by the convergence study (docs/FEM.md §4);
 ``reference_fem.bench.run_fem_bench`` and ``reference_fem.convergence`` hold the benchmark
 and the studies.
 """

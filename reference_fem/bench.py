@@ -1,6 +1,6 @@
 """FEM benchmark: linear solve and one SVK Newton iteration on superquadric meshes.
 
-:func:`run_fem_bench` times, for P1 and P2 on the default superquadric (MODEL_SPEC §7) at two
+:func:`run_fem_bench` times, for P1 and P2 on the default superquadric (docs/MODEL.md §7) at two
 sizes, the linear stiffness assembly, the constrained linear solve, and one SVK Newton
 iteration (F and S, residual, tangent, factorisation and solve) at a loaded state; each is
 the median of several repeats (wall clock, ``time.perf_counter``). The full benchmark also

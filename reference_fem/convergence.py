@@ -2,15 +2,15 @@
 
 :func:`manufactured_errors` solves linear elasticity on the unit cube for the smooth field
 u* = c sin(pi x) sin(pi y) sin(pi z) with its body force b = -div sigma(u*), and returns the
-L2 and H1-seminorm errors with the observed rates (FEM_NOTES §4; expected 2 / 1 for P1,
+L2 and H1-seminorm errors with the observed rates (docs/FEM.md §4; expected 2 / 1 for P1,
 3 / 2 for P2).
 
 :func:`superquadric_study` tabulates the contact stiffness and the surface displacement of
-the default superquadric (MODEL_SPEC §7) under a fixed patch load for refinements of the
+the default superquadric (docs/MODEL.md §7) under a fixed patch load for refinements of the
 radial layers, of the element order and of the surface net. The experiments compare with
 HCA node by node, so their FEM surface is the HCA net (level 0); the study measures how far
 that reference is from the refined ones. The chosen reference is :data:`REFERENCE`
-(docs/FEM_REFERENCE.md gives the table and the reasoning).
+(docs/FEM.md §4 gives the table and the reasoning).
 """
 
 from __future__ import annotations
@@ -129,7 +129,7 @@ def superquadric_study(
     layer sweep at level 0 for P1 and P2 plus level 1. ``material`` defaults to E = 5 kPa,
     nu = 0.45. The load is ``force`` (N) downward on the top pole's
     patch of fixed ``radius`` (default: the level-0 default patch's extent), supports are the
-    bottom 30 % (MODEL_SPEC §7). Columns: level, n_surface, n_layers, order, n_tets, n_dofs,
+    bottom 30 % (docs/MODEL.md §7). Columns: level, n_surface, n_layers, order, n_tets, n_dofs,
     contact_stiffness (N/m), top_displacement (m), rms_surface_displacement (m, control-area
     weighted), seconds, and the relative differences to the last (finest) row.
     """

@@ -1,4 +1,4 @@
-"""Linear elasticity reference and the constrained linear solve (FEM_NOTES §1, §5).
+"""Linear elasticity reference and the constrained linear solve (docs/FEM.md §1, §5).
 
 The stiffness is scikit-fem's ``linear_elasticity`` form. Dirichlet DOFs are condensed out
 (symmetric, as ``skfem.condense``); the reduced system is solved directly (SuperLU) when

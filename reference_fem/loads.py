@@ -1,7 +1,7 @@
-"""Supports, contact patches and loads on a vector P1/P2 space (FEM_NOTES §1, §4).
+"""Supports, contact patches and loads on a vector P1/P2 space (docs/FEM.md §1, §4).
 
 A contact is a patch of surface triangles, never a single node by default: a point load on
-a 3-D solid is singular (FEM_NOTES §4, Johnson 1985 ch. 3). Force control puts a uniform dead
+a 3-D solid is singular (docs/FEM.md §4, Johnson 1985 ch. 3). Force control puts a uniform dead
 traction F / A_patch on the patch triangles (total force F); displacement control prescribes
 the displacement of the patch nodes (the full vector, or only its component along the load
 direction). :class:`PointLoad` puts F on the contact node and warns (PointLoadWarning).
@@ -234,7 +234,7 @@ def boundary_conditions(solid, basis, supports, contact, load) -> BoundaryCondit
     elif isinstance(load, PointLoad):
         warnings.warn(
             f"nodal point load on FEM node {cnode}: singular in 3-D, the loaded node's "
-            "displacement grows without bound under refinement (FEM_NOTES §4)",
+            "displacement grows without bound under refinement (docs/FEM.md §4)",
             PointLoadWarning,
             stacklevel=2,
         )

@@ -1,4 +1,4 @@
-"""Isotropic materials: linear elasticity and St Venant-Kirchhoff (FEM_NOTES §1, §2, §4).
+"""Isotropic materials: linear elasticity and St Venant-Kirchhoff (docs/FEM.md §1, §2, §4).
 
 .. math::
 
@@ -6,7 +6,7 @@
     \\quad W = \\tfrac{\\lambda}{2} (\\mathrm{tr} E)^2 + \\mu E:E.
 
 Stress functions take deformation gradients of shape ``(..., 3, 3)`` and are vectorised over
-the leading axes. The closed forms of FEM_NOTES §4 (uniaxial bar, hydrostatic dead pressure)
+the leading axes. The closed forms of docs/FEM.md §4 (uniaxial bar, hydrostatic dead pressure)
 live here too, so the tests and the solver share one statement of them.
 """
 
@@ -107,7 +107,7 @@ def svk_energy_density(F: np.ndarray, material: Material) -> np.ndarray:
 def svk_uniaxial_stress(stretch, material: Material):
     """Uniaxial SVK nominal stress with free lateral faces: P11 = (E/2) l (l^2 - 1) (Pa).
 
-    FEM_NOTES §2: S22 = 0 gives E22 = -nu E11 exactly, so S11 = E_Y E11. Peaks in compression
+    docs/FEM.md §2: S22 = 0 gives E22 = -nu E11 exactly, so S11 = E_Y E11. Peaks in compression
     at l = 1/sqrt(3) with |P11| = E/(3 sqrt 3).
     """
     lam1 = np.asarray(stretch, dtype=np.float64)
@@ -115,7 +115,7 @@ def svk_uniaxial_stress(stretch, material: Material):
 
 
 def svk_uniaxial_lateral_stretch(stretch, material: Material):
-    """Lateral stretch of the uniaxial SVK bar: l2 = sqrt(1 - nu (l1^2 - 1)) (FEM_NOTES §2)."""
+    """Lateral stretch of the uniaxial SVK bar: l2 = sqrt(1 - nu (l1^2 - 1)) (docs/FEM.md §2)."""
     lam1 = np.asarray(stretch, dtype=np.float64)
     return np.sqrt(1.0 - material.nu * (lam1**2 - 1.0))
 
@@ -124,7 +124,7 @@ def svk_hydrostatic_stretch(pressure: float, material: Material) -> float:
     """Stretch alpha of an SVK body under dead pressure p (Pa, > 0 compresses).
 
     Solves (3K/2) alpha (alpha^2 - 1) = -p on the stable branch alpha > 1/sqrt(3)
-    (FEM_NOTES §4). No solution exists for p > K/sqrt(3): ParameterError.
+    (docs/FEM.md §4). No solution exists for p > K/sqrt(3): ParameterError.
     """
     K = material.bulk_modulus
     if pressure > K / np.sqrt(3.0):
@@ -151,7 +151,7 @@ class ElasticityAssembler:
 
     F and S are computed once per iterate at every quadrature point (:meth:`kinematics`) and
     the element arrays are formed with batched matrix products over all elements at once
-    (FEM_NOTES §2 "Assembly cost"); the global CSR pattern and the scatter map are built once.
+    (docs/FEM.md §2 "Assembly cost"); the global CSR pattern and the scatter map are built once.
     With a = (local node, component), A_ai = (F grad phi_a)_i, the tangent is
 
     .. math::

@@ -1,4 +1,4 @@
-"""Tetrahedron quality: signed volumes, dihedral angles, aspect ratios (FEM_NOTES §3).
+"""Tetrahedron quality: signed volumes, dihedral angles, aspect ratios (docs/FEM.md §3).
 
 ``check_positive_volumes`` is the guard every constructor passes through: an inverted or
 zero-volume tetrahedron is a MeshError naming the element, its vertices and its volume.

@@ -1,4 +1,4 @@
-"""Tetrahedral meshes whose boundary nodes are exactly a SurfaceMesh's nodes (FEM_NOTES §3).
+"""Tetrahedral meshes whose boundary nodes are exactly a SurfaceMesh's nodes (docs/FEM.md §3).
 
 Three constructors build a :class:`SolidMesh`:
 

@@ -1,4 +1,4 @@
-"""St Venant-Kirchhoff reference: Newton with load stepping (FEM_NOTES §2).
+"""St Venant-Kirchhoff reference: Newton with load stepping (docs/FEM.md §2).
 
 For each load factor s (0 < s <= 1) the dead external force is ``s f_ext`` and the prescribed
 displacements are ``s values``. Each Newton iterate assembles R = R_int(u) - s f_ext and the
@@ -9,7 +9,7 @@ point and (after the first iterate) the free residual decreases. A step converge
 (halved) up to ``max_cutbacks`` times, after which SolverError names the load step, the load
 factor and the residual. Along the path the load-path stiffness (:func:`_path_stiffness`) is
 tracked: when it falls below ``limit_ratio`` of its initial value (or turns negative) the
-solve reports a limit point (SVK softens in compression, FEM_NOTES §2 pitfalls).
+solve reports a limit point (SVK softens in compression, docs/FEM.md §2 pitfalls).
 """
 
 from __future__ import annotations
@@ -186,7 +186,7 @@ def _failure_message(step, s, info, history, control="force"):
     if ratio < 0.1 or s >= s_lim - 1e-3 * s_lim:
         msg += (
             f"; limit point near load factor {s_lim:.4g}: the load-path stiffness fell to "
-            f"{ratio:.3g} of its initial value (SVK softens in compression, FEM_NOTES §2; "
+            f"{ratio:.3g} of its initial value (SVK softens in compression, docs/FEM.md §2; "
             + ("use displacement control or a smaller load)" if control == "force"
                else "the material under the patch is past its compressive peak: "
                     "use a smaller displacement)")

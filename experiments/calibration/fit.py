@@ -1,4 +1,4 @@
-"""The fit: free parameters of a closure by least squares against FEM targets (MODEL_SPEC §9
+"""The fit: free parameters of a closure by least squares against FEM targets (docs/MODEL.md §9
 "calibrate K_c from a small-load FEM run", generalised to every closure).
 
 For each closure the free parameters (:data:`FREE_PARAMETERS`) are fitted by
@@ -16,7 +16,7 @@ contact point, shape) is reported next to the fit residuals, so that calibration
 for accuracy.
 
 Not fitted: the damping gamma and the isotropic conductivity k, because the quasi-static
-(equilibrium) response does not depend on them (MODEL_SPEC §3 F1, §4 A "gamma changes only the
+(equilibrium) response does not depend on them (docs/MODEL.md §3 F1, §4 A "gamma changes only the
 transient"); a conductivity contrast only matters with ``model.conductivity_map``, which the
 validation scenes do not use.
 """
@@ -114,7 +114,7 @@ def calibrate(closure: str, fit: list[tuple[CaseModel, Reference]],
     if keys is None:
         if closure not in FREE_PARAMETERS:
             raise ParameterError(f"closure: calibratable closures {sorted(FREE_PARAMETERS)} "
-                                 f"(L and W have no static equilibrium, MODEL_SPEC §3 F3, §4); "
+                                 f"(L and W have no static equilibrium, docs/MODEL.md §3 F3, §4); "
                                  f"got {closure!r}")
         keys = [p.key for p in FREE_PARAMETERS[closure]]
     keys = list(keys)

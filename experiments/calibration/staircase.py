@@ -1,6 +1,6 @@
 """The quasi-static force staircase: a load curve of a surface model at equilibrium.
 
-:class:`Staircase` holds each force level until the MODEL_SPEC §4 equilibrium (or ``hold``
+:class:`Staircase` holds each force level until the docs/MODEL.md §4 equilibrium (or ``hold``
 seconds), continuing from the previous level; :func:`quasi_static_response` runs it and reads
 the contact displacement at each level and the final surface field. Calibration fits these
 curves to FEM and the speed-against-error study measures them.

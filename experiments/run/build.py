@@ -49,7 +49,7 @@ def _superquadric(scene: Scene):
 
 
 def build_mesh(scene: Scene):
-    """The HCA surface net: GridMesh (Eq. 9/10) or SurfaceMesh (Eq. 11/12), MODEL_SPEC §7."""
+    """The HCA surface net: GridMesh (Eq. 9/10) or SurfaceMesh (Eq. 11/12), docs/MODEL.md §7."""
     from heatsim.geometry import shapes
 
     shape, kind = scene["geometry.shape"], scene["geometry.mesh"]
@@ -168,7 +168,7 @@ def check_calibration_closure(scene: Scene, closure: str) -> None:
 
 
 def build_options(scene: Scene):
-    """heatsim.ModelOptions from the scene's model switches (MODEL_SPEC §4 table)."""
+    """heatsim.ModelOptions from the scene's model switches (docs/MODEL.md §4 switches)."""
     from heatsim.model.parameters import ModelOptions
 
     heat_options = {}
@@ -195,7 +195,7 @@ def build_options(scene: Scene):
 
 
 def load_direction(scene: Scene) -> np.ndarray:
-    """Unit load direction: -z compressive, +z tensile (MODEL_SPEC §7)."""
+    """Unit load direction: -z compressive, +z tensile (docs/MODEL.md §7)."""
     return np.array([0.0, 0.0, -1.0 if scene["load.direction"] == "compressive" else 1.0])
 
 
@@ -282,4 +282,4 @@ def preflight(scene: Scene, pending: dict | None = None) -> None:
         raise SceneError(f"{scene.source or scene.name}: {exc}") from exc
     if contact in set(supports.tolist()):
         raise SceneError(f"{scene.source or scene.name}: contact node {contact} is a support "
-                         "node (MODEL_SPEC §6); change contact.* or supports.*")
+                         "node (docs/MODEL.md §6); change contact.* or supports.*")

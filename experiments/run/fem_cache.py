@@ -114,10 +114,13 @@ def load_solve(cache_dir, key: str):
 
 
 def _warning_class(module: str, qualname: str) -> type[Warning]:
-    try:
-        cls = importlib.import_module(module)
-        for part in qualname.split("."):
-            cls = getattr(cls, part)
-    except (ImportError, AttributeError):
-        return UserWarning
-    return cls if isinstance(cls, type) and issubclass(cls, Warning) else UserWarning
+    """The stored warning's class, looked up among the known warning types (a cache file is
+    data: nothing named in it is imported); UserWarning when it is not one of them."""
+    from heatsim import errors as heatsim_errors
+    from reference_fem import errors as fem_errors
+
+    known = {f"{c.__module__}.{c.__qualname__}": c
+             for mod in (heatsim_errors, fem_errors) for c in vars(mod).values()
+             if isinstance(c, type) and issubclass(c, Warning)}
+    known.update({f"builtins.{c.__qualname__}": c for c in (UserWarning, RuntimeWarning)})
+    return known.get(f"{module}.{qualname}", UserWarning)

@@ -1,4 +1,4 @@
-"""The scene keys: every key's type, range, default, unit and MODEL_SPEC section (the table
+"""The scene keys: every key's type, range, default, unit and docs/MODEL.md section (the table
 behind :data:`experiments.scene.schema.SCHEMA` and docs/SCENES.md).
 
 A scene is a nested TOML table; inside the toolkit it is flattened to dotted keys
@@ -207,7 +207,7 @@ FIELDS = [
        "E * thickness).", dim="stiffness", lo=0.0, open_lo=True, auto=True, spec="§4 E"),
     _f("model.thickness", "float", 0.01, "Thickness h (Eq. 5 source; lumped mass).",
        dim="length", lo=0.0, open_lo=True, spec="§8.9"),
-    _f("model.dt", "float", AUTO, "Time step (s), or 'auto' (MODEL_SPEC §5 with safety).",
+    _f("model.dt", "float", AUTO, "Time step (s), or 'auto' (docs/MODEL.md §5 with safety).",
        dim="time", lo=0.0, open_lo=True, auto=True, spec="§5, §8.4"),
     _f("model.safety", "float", 0.9, "Safety factor theta of the automatic time step.",
        lo=0.0, hi=1.0, open_lo=True, spec="§5"),
@@ -217,7 +217,7 @@ FIELDS = [
        lo=0, hi=100),
     # -- references -----------------------------------------------------------------------
     _f("references.models", "strs", [], "FEM references to run ([] = none).",
-       choices=("linear", "svk"), spec="FEM_NOTES"),
+       choices=("linear", "svk"), spec="docs/FEM.md"),
     _f("references.mass_spring", "bool", False, "Also run the surface mass-spring baseline "
        "(heatsim closure M: edge springs k_s = model.spring_stiffness, no heat) on the same "
        "mesh, supports and protocol; curve model 'mass_spring'.", spec="§4 E"),
@@ -227,8 +227,8 @@ FIELDS = [
     _f("references.n_layers", "int", 3, "Radial layers (star-shaped bodies) or plate layers.",
        lo=1, hi=50),
     _f("references.grading", "float", 1.0, "Radial layer grading of closed bodies (1 = "
-       "uniform; 2 = thinner layers near the surface, the reference of docs/FEM_REFERENCE.md).",
-       lo=0.0, open_lo=True, spec="FEM_NOTES §3"),
+       "uniform; 2 = thinner layers near the surface, the reference of docs/FEM.md §4).",
+       lo=0.0, open_lo=True, spec="docs/FEM.md §3"),
     _f("references.plate_thickness", "float", 0.01, "Plate thickness of the plane's FEM solid.",
        dim="length", lo=0.0, open_lo=True),
     _f("references.svk_steps", "int", 10, "SVK load steps.", lo=1, hi=1000),

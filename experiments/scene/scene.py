@@ -203,13 +203,13 @@ def _cross_check(v: dict, where: str) -> None:
     if v["model.damping"] == 0.0 and v["model.integrator"] == "forward_euler":
         raise SceneError(
             f"{where}model.damping must be > 0 with model.integrator = 'forward_euler' "
-            "(forward Euler is unstable at gamma = 0 for any dt, MODEL_SPEC §5), got 0.0")
+            "(forward Euler is unstable at gamma = 0 for any dt, docs/MODEL.md §5), got 0.0")
     if v["model.saturation"] and v["model.closure"] not in ("A", "T"):
         raise SceneError(f"{where}model.saturation = true needs model.closure 'A' or 'T' "
-                         f"(MODEL_SPEC §4 S), got {v['model.closure']!r}")
+                         f"(docs/MODEL.md §4 S), got {v['model.closure']!r}")
     if v["model.anisotropy"] == "literal" and v["model.T0"] != 0.0:
         raise SceneError(f"{where}model.T0 must be 0 with model.anisotropy = 'literal' "
-                         f"(MODEL_SPEC §4 table, §6 zero load), got {v['model.T0']!r}")
+                         f"(docs/MODEL.md §4 switches, §6 zero load), got {v['model.T0']!r}")
     shape = v["geometry.shape"]
     if shape == "sphere" and v["geometry.mesh"] == "grid":
         raise SceneError(f"{where}geometry.mesh must be 'triangle' for geometry.shape = "

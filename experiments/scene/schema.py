@@ -217,7 +217,7 @@ def flatten(data, where: str = "", prefix: str = "") -> dict:
 
 def schema_markdown() -> str:
     """The scene schema as a Markdown table (the body of docs/SCENES.md)."""
-    lines = ["| key | type / allowed | default | unit | MODEL_SPEC | meaning |",
+    lines = ["| key | type / allowed | default | unit | docs/MODEL.md | meaning |",
              "|---|---|---|---|---|---|"]
     for f in FIELDS:
         default = f.default if not isinstance(f.default, str) else f'"{f.default}"'

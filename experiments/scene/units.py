@@ -1,4 +1,4 @@
-"""Scene units: cm and kgf to SI, and the seed-units preset (MODEL_SPEC §8 item 1).
+"""Scene units: cm and kgf to SI, and the seed-units preset (docs/MODEL.md §8.1).
 
 Inside the toolkit everything is SI. A scene may give lengths in cm and forces in kgf
 (``[units] length = "cm", force = "kgf"``); every dimensional key of the schema carries a
@@ -11,11 +11,11 @@ for example geometry.a is a length (L), material.E a modulus (F/L^2), model.mass
 (F s^2/L), model.T0 a temperature (F/L: k T is an energy with k ~ L^2). docs/SCENES.md prints
 each key's unit from it.
 
-The conductivity is scaled so that the heat time scale ``a L^2 / k`` (MODEL_SPEC §3 F1) is
+The conductivity is scaled so that the heat time scale ``a L^2 / k`` (docs/MODEL.md §3 F1) is
 the same in both unit systems with the capacity ``a`` unchanged.
 
 The seed-units preset (``[units] preset = "seed"``) is the paper's own system: lengths in cm,
-forces in kgf, m_i = 1, a = 1, T0 = 0, k = 0.4, gamma = 10 (MODEL_SPEC §8 items 1-3). In SI
+forces in kgf, m_i = 1, a = 1, T0 = 0, k = 0.4, gamma = 10 (docs/MODEL.md §8.1-§8.3). In SI
 a seed mass of 1 is 980.665 kg and a seed damping of 10 is 9806.65 N s/m; the ratio
 m / gamma = 0.1 s is the same in both.
 """

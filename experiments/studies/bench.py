@@ -3,7 +3,7 @@
 Times `HeatAnalogyModel.step` (one Eq. 20-22 step with the heat solve, force kernel, update and
 motion guard) for each heat solve (steady, implicit, explicit, relaxation) x closure (A, L) on
 superquadric triangle nets of about 400, 4,000, 40,000 and 160,000 nodes, and the seed's
-"refined Gaussian elimination" (MODEL_SPEC §0, §8.5): a dense `numpy.linalg.solve` of the
+"refined Gaussian elimination" (docs/MODEL.md §0, §8.5): a dense `numpy.linalg.solve` of the
 free-node heat system assembled on the current geometry every step (``heat_solve =
 dense_gauss``) at 400, 1,600 and 3,200 nodes. Medians over repeats; the table is printed and
 written atomically to ``<out>/heatsim.csv``. Timings are wall-clock on whatever machine runs it.
@@ -49,7 +49,7 @@ EXPLICIT_MAX_NODES = {True: 500, False: 5_000}  # quick, full
 
 
 class DenseGaussHeatSolve:
-    """The seed's heat solve (MODEL_SPEC §8.5): steady Eq. 11 on the current geometry, assembled
+    """The seed's heat solve (docs/MODEL.md §8.5): steady Eq. 11 on the current geometry, assembled
     and solved densely by Gaussian elimination (`numpy.linalg.solve`) at every step.
 
     Implements the HeatSolve protocol (reset, advance(P, q, dt), T, stats, explicit_bound).

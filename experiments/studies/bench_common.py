@@ -2,7 +2,7 @@
 experiments.studies.bench_haptic): the machine a row was measured on, the benchmark meshes and
 models, batch timing, and the CSV writer.
 
-Scenes: the superquadric triangle net of MODEL_SPEC §7 (``resolution_for_nodes``), supports
+Scenes: the superquadric triangle net of docs/MODEL.md §7 (``resolution_for_nodes``), supports
 the bottom rings, contact the top node, the default parameters (SI), closure A or L. Meshes
 above 5,000 nodes are renumbered by reverse Cuthill-McKee (a locality order for the kernels;
 the model is the same up to the node numbering). Times are medians over repeats of batches,

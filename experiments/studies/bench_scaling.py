@@ -37,8 +37,8 @@ def _dense_gauss_step(model, repeats: int) -> tuple[float, float]:
     Returns the median wall and *process* CPU time (all BLAS threads counted, so the figure
     is the single-core-equivalent cost)."""
     heat = model.heat
-    f = heat._free
-    K = heat._K.toarray()[np.ix_(f, f)]
+    f = heat.partition.free
+    K = heat.operator.K.toarray()[np.ix_(f, f)]
     b = np.zeros(f.size)
     b[np.searchsorted(f, model.contact)] = 1.0
     w, c = [], []

@@ -5,7 +5,7 @@ rounding (tests/heatsim/heat/test_operators.py and test_solves.py compare them):
 
 * ``tri_geometry``: cotangent edge weights ``w_ij = 1/2 (cot a + cot b)`` and Meyer's mixed
   Voronoi areas (reference: ``SurfaceMesh.edge_weights`` / ``control_areas``; Eq. 11,
-  MODEL_SPEC §1, §6);
+  docs/MODEL.md §1, §6);
 * ``grid_geometry``: chord spacings, dual lengths ``1/2 (dV- + dV+)`` and control areas of
   Eq. 9 (reference: ``GridMesh.spacings`` / ``control_areas``);
 * ``fill_values``: ``K.data`` from the coupling weights (reference: ``np.bincount``);

@@ -1,4 +1,4 @@
-"""Internal forces from the temperature field (Eq. 14-19, MODEL_SPEC §2, §3 F2/F5, §4 S).
+"""Internal forces from the temperature field (Eq. 14-19, docs/MODEL.md §2, §3 F2/F5, §4 S).
 
 Along edge ij the temperature gradient is (T_j - T_i)/L_ij e_ij (Eq. 16-17), so
 
@@ -48,7 +48,7 @@ def edge_conductivity(k, edges: np.ndarray, anisotropy: str = "conservative") ->
     """
     if anisotropy not in ("conservative", "literal"):
         raise ParameterError(f"anisotropy: allowed values ['conservative', 'literal'] "
-                             f"(MODEL_SPEC §8.12); got {anisotropy!r}")
+                             f"(docs/MODEL.md §8.12); got {anisotropy!r}")
     k = np.asarray(k, dtype=float)
     if k.ndim == 0:
         return np.full(len(edges), float(k))

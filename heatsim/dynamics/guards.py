@@ -56,17 +56,17 @@ class StabilityGuard:
         if imax is not None and imax < 0:
             node = -imax - 1
             raise StabilityError(f"non-finite velocity at node {node}, step {step} "
-                                 f"(MODEL_SPEC §5)", step=step, node=node)
+                                 f"(docs/MODEL.md §5)", step=step, node=node)
         vmax2 = v2[imax] if imax is not None else v2.max()
         if not np.isfinite(vmax2):
             node = int(np.flatnonzero(~np.isfinite(v2))[0])
             raise StabilityError(f"non-finite velocity at node {node}, step {step} "
-                                 f"(MODEL_SPEC §5)", step=step, node=node)
+                                 f"(docs/MODEL.md §5)", step=step, node=node)
         if vmax2 * dt * dt > self.L_min**2:
             node = int(np.argmax(v2))
             raise StabilityError(
                 f"node {node} moves {np.sqrt(vmax2) * dt:.3g} m in one step at step {step}, "
-                f"more than the edge length {self.L_min:.3g} m (dt={dt:.3g} s; MODEL_SPEC §5)",
+                f"more than the edge length {self.L_min:.3g} m (dt={dt:.3g} s; docs/MODEL.md §5)",
                 step=step, node=node)
         return v2
 
@@ -84,7 +84,7 @@ class StabilityGuard:
                 node = int(self.faces[face, 0])
                 raise StabilityError(
                     f"face {face} (nodes {self.faces[face].tolist()}) inverted at step {step} "
-                    f"(n_t . n_t0 < 0, MODEL_SPEC §6)", step=step, node=node)
+                    f"(n_t . n_t0 < 0, docs/MODEL.md §6)", step=step, node=node)
         Ek = 0.5 * float(np.dot(self.masses, v2))
         prev = self._Ek_prev
         self._Ek_prev = Ek
@@ -94,7 +94,7 @@ class StabilityGuard:
             node = int(np.argmax(self.masses * v2))
             raise StabilityError(
                 f"kinetic energy grew by {Ek / prev:.3g}x between guard checks at step {step} "
-                f"(limit {self.energy_growth:g}x, MODEL_SPEC §5); fastest node {node}",
+                f"(limit {self.energy_growth:g}x, docs/MODEL.md §5); fastest node {node}",
                 step=step, node=node)
 
 

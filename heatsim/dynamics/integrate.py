@@ -55,7 +55,7 @@ def node_time_step_bounds(m, gamma, K, integrator: str = "forward_euler",
             bound = np.minimum(b1, b2)
         else:
             raise ParameterError(f"integrator: allowed values {list(INTEGRATORS)} "
-                                 f"(MODEL_SPEC §5); got {integrator!r}")
+                                 f"(docs/MODEL.md §5); got {integrator!r}")
     return safety * bound
 
 
@@ -75,7 +75,7 @@ def stable_time_step(m, gamma, K, free: np.ndarray, integrator: str = "forward_e
         raise ParameterError(
             f"damping: node {node} has m={m_[node]:.6g}, gamma={g_[node]:.6g}, "
             f"K={K_[node]:.6g}; {integrator} is unstable for every dt with gamma = 0 "
-            f"(MODEL_SPEC §5); allowed range gamma > 0")
+            f"(docs/MODEL.md §5); allowed range gamma > 0")
     if V is not None and L_min is not None:
         v2 = np.einsum("ij,ij->i", V, V)
         vmax = float(np.sqrt(v2.max())) if v2.size else 0.0
@@ -97,7 +97,7 @@ def check_time_step(dt: float, m, gamma, K, free: np.ndarray,
         node = int(bad[np.argmin(b[bad])])
         raise TimeStepError(
             f"dt={dt:.6g} s exceeds the {integrator} stability bound {b[node]:.6g} s "
-            f"(safety {safety}, MODEL_SPEC §5) at node {node}: m={m_[node]:.6g} kg, "
+            f"(safety {safety}, docs/MODEL.md §5) at node {node}: m={m_[node]:.6g} kg, "
             f"gamma={g_[node]:.6g} N s/m, K={K_[node]:.6g} N/m")
 
 
@@ -107,7 +107,7 @@ def step_function(integrator: str):
         return forward_euler_step
     if integrator == "symplectic_euler":
         return symplectic_euler_step
-    raise ParameterError(f"integrator: allowed values {list(INTEGRATORS)} (MODEL_SPEC §5); "
+    raise ParameterError(f"integrator: allowed values {list(INTEGRATORS)} (docs/MODEL.md §5); "
                          f"got {integrator!r}")
 
 

@@ -1,4 +1,4 @@
-"""Heat source at the contact node from the external force (Eq. 4-8, MODEL_SPEC §4 A, §8.7-10).
+"""Heat source at the contact node from the external force (Eq. 4-8, docs/MODEL.md §4 A, §8.7-10).
 
 The external work is turned into heat at the contact point, q = F S / A_c (Eq. 4), with the
 contact displacement S deduced from Hooke's law (Eq. 6-8) through the rigid-punch compliance
@@ -73,7 +73,7 @@ def source_magnitude(law: str, F_mag: float, A_c: float, K_H: float, *,
         return F_mag * abs(S_contact) / A_c
     if law == "energy":
         return thickness * F_mag**2 / (2.0 * young * A_c**2)
-    raise ParameterError(f"source: allowed values {list(SOURCE_LAWS)} (MODEL_SPEC §4); "
+    raise ParameterError(f"source: allowed values {list(SOURCE_LAWS)} (docs/MODEL.md §4); "
                          f"got {law!r}")
 
 
@@ -87,7 +87,7 @@ def signed_source(magnitude: float, sign: str, compressive: bool) -> float:
         return magnitude
     if sign == "literal":
         return magnitude if compressive else -magnitude
-    raise ParameterError(f"sign: allowed values {list(SIGNS)} (MODEL_SPEC §8.10); got {sign!r}")
+    raise ParameterError(f"sign: allowed values {list(SIGNS)} (docs/MODEL.md §8.10); got {sign!r}")
 
 
 class ContactSource:

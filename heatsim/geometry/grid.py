@@ -25,7 +25,7 @@ class GridMesh(EdgeNet):
 
     Node ``(i, j)`` has index ``j * n_u + i`` (i along u, j along v). With ``periodic_u`` the
     u-neighbours wrap (i +- 1 mod n_u); with ``pole_wrap`` the v-neighbour past the first or
-    last ring is node ``(i + n_u // 2) mod n_u`` of the same ring (MODEL_SPEC §7), so every
+    last ring is node ``(i + n_u // 2) mod n_u`` of the same ring (docs/MODEL.md §7), so every
     node has four neighbours and Eq. 9 applies everywhere. Without them the border nodes miss
     neighbours (``-1``).
     """
@@ -122,7 +122,7 @@ class GridMesh(EdgeNet):
         return tuple(out)
 
     def control_areas(self, P=None) -> np.ndarray:
-        """A_ij = 1/4 (dU- + dU+)(dV- + dV+) (MODEL_SPEC §2, Eq. 9); a missing side counts 0."""
+        """A_ij = 1/4 (dU- + dU+)(dV- + dV+) (docs/MODEL.md §2, Eq. 9); a missing side counts 0."""
         um, up, vm, vp = (np.nan_to_num(s) for s in self.spacings(P))
         return 0.25 * (um + up) * (vm + vp)
 

@@ -7,7 +7,7 @@ this module keeps the historical import path ``heatsim.geometry.mesh``.
 Both classes are frozen and validated on construction. Topology (edges, incidence,
 neighbours) is computed once and cached; geometry (lengths, cotangent weights, control areas,
 normals) is a vectorised function of the current positions ``P`` ``(n_nodes, 3)``, so the same
-mesh serves the rest and the deformed configuration (MODEL_SPEC §8 item 11).
+mesh serves the rest and the deformed configuration (docs/MODEL.md §8.11).
 """
 
 from heatsim.geometry.edge_net import COINCIDENT_TOL, EdgeNet

@@ -1,6 +1,6 @@
 """Shapes of the seed paper's scenes: the Barr superquadric, a flat plate, a sphere.
 
-All builders return validated meshes in metres (MODEL_SPEC §7): the superquadric as the
+All builders return validated meshes in metres (docs/MODEL.md §7): the superquadric as the
 20 x 20 rectangular net (400 nodes, no pole nodes; Eq. 9/10) or the 402-node triangle net
 (Eq. 11/12), the Fig. 4 plane as grid or triangle net, and an icosphere for the
 Laplace-Beltrami convergence tests. Support and contact selection helpers follow §7's load
@@ -34,7 +34,7 @@ __all__ = [
 
 
 def _spow(x, p):
-    """Signed power s(x, p) = sgn(x)|x|^p (MODEL_SPEC §7)."""
+    """Signed power s(x, p) = sgn(x)|x|^p (docs/MODEL.md §7)."""
     return np.sign(x) * np.abs(x) ** p
 
 
@@ -42,7 +42,7 @@ def _spow(x, p):
 class Superquadric:
     """Barr superellipsoid with semi-axes ``a`` (m) and exponents ``eps = (eps1, eps2)``.
 
-    Default [R] (MODEL_SPEC §7): a = (5, 5, 4) cm, eps1 = eps2 = 0.7, a rounded cushion.
+    Default [R] (docs/MODEL.md §7): a = (5, 5, 4) cm, eps1 = eps2 = 0.7, a rounded cushion.
     eps = 1 is an ellipsoid, eps < 1 a rounded box.
     """
 
@@ -76,7 +76,7 @@ class Superquadric:
         )
 
     def normal(self, eta, omega) -> np.ndarray:
-        """Unit outward normal at (eta, omega) (MODEL_SPEC §7); shape ``(..., 3)``."""
+        """Unit outward normal at (eta, omega) (docs/MODEL.md §7); shape ``(..., 3)``."""
         e1, e2 = self.eps
         a1, a2, a3 = self.a
         ce = _spow(np.cos(eta), 2 - e1)
@@ -111,7 +111,7 @@ class Superquadric:
 def _rings(shape: Superquadric, n_u: int, n_v: int) -> np.ndarray:
     """The n_u * n_v ring nodes, index j*n_u + i.
 
-    omega_i = -pi + 2 pi i/n_u, eta_j = -pi/2 + (j+1/2) pi/n_v (MODEL_SPEC §7).
+    omega_i = -pi + 2 pi i/n_u, eta_j = -pi/2 + (j+1/2) pi/n_v (docs/MODEL.md §7).
     """
     omega = -np.pi + 2 * np.pi * np.arange(n_u) / n_u
     eta = -np.pi / 2 + (np.arange(n_v) + 0.5) * np.pi / n_v
@@ -127,7 +127,7 @@ def _check_resolution(n_u: int, n_v: int) -> None:
 
 
 def superquadric_grid(shape: Superquadric | None = None, n_u: int = 20, n_v: int = 20) -> GridMesh:
-    """The rectangular net of MODEL_SPEC §7.
+    """The rectangular net of docs/MODEL.md §7.
 
     n_u * n_v ring nodes, periodic in u, wrapped across the poles.
     """
@@ -156,7 +156,7 @@ def superquadric_trimesh(
     split: str = "checkerboard",
     level: int = 0,
 ) -> SurfaceMesh:
-    """The triangle net of MODEL_SPEC §7: the ring nodes plus two pole nodes joined by fans.
+    """The triangle net of docs/MODEL.md §7: the ring nodes plus two pole nodes joined by fans.
 
     Nodes ``n-2`` (south pole) and ``n-1`` (north pole) follow the ``n_u * n_v`` ring nodes.
     ``split="checkerboard"`` alternates the quad diagonals (removes the F2 orientation bias);
@@ -318,7 +318,7 @@ def sphere_trimesh(level: int = 2, radius: float = 1.0) -> SurfaceMesh:
 
 
 def support_bottom(mesh, fraction: float = 0.3) -> np.ndarray:
-    """Support nodes B of MODEL_SPEC §7: z <= zmin + fraction * (zmax - zmin) / 2.
+    """Support nodes B of docs/MODEL.md §7: z <= zmin + fraction * (zmax - zmin) / 2.
 
     For a closed superquadric this is z <= -a3 + fraction * a3 (the bottom rings).
     """

@@ -24,9 +24,9 @@ from heatsim.geometry.edge_net import EdgeNet, as_points, check_coincident, read
 
 __all__ = ["SurfaceMesh", "MIN_ANGLE_DEG", "MIN_AREA_RATIO"]
 
-#: Smallest admissible triangle angle, degrees (MODEL_SPEC §6).
+#: Smallest admissible triangle angle, degrees (docs/MODEL.md §6).
 MIN_ANGLE_DEG = 1.0
-#: Smallest admissible triangle area relative to the squared mean edge length (MODEL_SPEC §6).
+#: Smallest admissible triangle area relative to the squared mean edge length (docs/MODEL.md §6).
 MIN_AREA_RATIO = 1e-12
 
 
@@ -229,7 +229,7 @@ class SurfaceMesh(EdgeNet):
         :math:`w_{ij} = \ell_{ij}/L_{ij} = \tfrac12(\cot\alpha_{ij} + \cot\beta_{ij})`,
 
         ``(n_e,)``; a border edge has one term. Negative where the opposite angles sum above
-        pi (obtuse, non-Delaunay; MODEL_SPEC §6). Used by Eq. 11/12.
+        pi (obtuse, non-Delaunay; docs/MODEL.md §6). Used by Eq. 11/12.
         """
         cot = self.cotangents(P)
         return 0.5 * np.bincount(
@@ -329,7 +329,7 @@ class SurfaceMesh(EdgeNet):
         return SurfaceMesh(np.vstack([self.points, mid]), faces)
 
     def delaunay_flipped(self, max_flips: int | None = None) -> SurfaceMesh:
-        """Lawson edge flips until every interior edge has w_ij >= 0 (MODEL_SPEC §6).
+        """Lawson edge flips until every interior edge has w_ij >= 0 (docs/MODEL.md §6).
 
         The flips are *extrinsic*: the nodes stay where they are and the new edges are chords
         of the embedded surface, because Eq. 18 needs real edge vectors P_j - P_i. On a flat

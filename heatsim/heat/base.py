@@ -34,7 +34,7 @@ __all__ = ["HeatSolve", "AssembledHeatSolve", "HeatOperatorView", "FUSED_HEAT_FO
            "DEFAULT_SAFETY", "DEFAULT_REFRESH_TOL"]
 
 
-#: Safety factor theta on the explicit heat bound (MODEL_SPEC §5).
+#: Safety factor theta on the explicit heat bound (docs/MODEL.md §5).
 DEFAULT_SAFETY = 0.9
 #: Default refresh tolerance (fraction of the mean edge length) of the factorised solves.
 DEFAULT_REFRESH_TOL = 0.05
@@ -71,7 +71,7 @@ class HeatSolve(ABC):
         """Advance the field on positions P with source q (per area) over dt; return T (n,)."""
 
     def explicit_bound(self, P=None) -> float:
-        """Stable forward-Euler step (s) on the free nodes, MODEL_SPEC §5, no safety factor.
+        """Stable forward-Euler step (s) on the free nodes, docs/MODEL.md §5, no safety factor.
 
         inf for the implicit, steady and relaxation solves.
         """
@@ -128,8 +128,8 @@ class AssembledHeatSolve(HeatSolve):
     conductivity : float, ``(n,)`` or ``(n, 2)`` on grid nets (W/K)
     capacity : a, float or ``(n,)`` (J/(K m^2)); ``C_i = a_i A_i``
     supports : node ids of B (Dirichlet, T = T0, Eq. 3)
-    T0 : boundary temperature (K); must be 0 with ``anisotropy="literal"`` (MODEL_SPEC §4)
-    anisotropy : "isotropic" | "conservative" (default, MODEL_SPEC §4) | "literal"
+    T0 : boundary temperature (K); must be 0 with ``anisotropy="literal"`` (docs/MODEL.md §4)
+    anisotropy : "isotropic" | "conservative" (default, docs/MODEL.md §4) | "literal"
     geometry : "current" (re-assemble on P) | "rest"
     weights : "cotan" | "clamped"
     refresh_tol : re-assembly threshold as a fraction of the mean edge length
@@ -150,7 +150,7 @@ class AssembledHeatSolve(HeatSolve):
         if anisotropy == "literal" and T0 != 0.0:
             raise ParameterError(
                 f"T0: the literal anisotropic form (Eq. 10/12) requires T0 = 0, got {T0!r} "
-                "(MODEL_SPEC §4 switch table, §6 'zero load must give zero motion')"
+                "(docs/MODEL.md §4 switches, §6 'zero load must give zero motion')"
             )
         tol = self.default_refresh_tol if refresh_tol is None else float(refresh_tol)
         if not (tol >= 0.0 and math.isfinite(tol)):

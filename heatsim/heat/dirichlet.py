@@ -1,4 +1,4 @@
-"""Dirichlet supports of the heat problem (Eq. 3, MODEL_SPEC §3 F2, §6): the split into
+"""Dirichlet supports of the heat problem (Eq. 3, docs/MODEL.md §3 F2, §6): the split into
 support nodes B (T = T0) and free nodes I, with the checks that make the steady problem
 well posed (no empty B, no isolated node, no component without a support)."""
 
@@ -26,7 +26,7 @@ class DirichletPartition:
 
 
 def dirichlet_partition(K, supports) -> DirichletPartition:
-    """Validate the support set against the coupling graph of K (MODEL_SPEC §3 Eq. 3, §6).
+    """Validate the support set against the coupling graph of K (docs/MODEL.md §2 (3), §6).
 
     ``supports``: node ids (any order, duplicates allowed) or a boolean node mask ``(n,)``.
 
@@ -38,7 +38,7 @@ def dirichlet_partition(K, supports) -> DirichletPartition:
     s = np.asarray(supports)
     if s.size == 0:
         raise ParameterError(
-            "supports: empty; a Dirichlet set T = T0 is required (MODEL_SPEC §6: no steady "
+            "supports: empty; a Dirichlet set T = T0 is required (docs/MODEL.md §6: no steady "
             "solution and the body drifts)"
         )
     if s.dtype == bool and s.shape == (n,):  # a node mask
@@ -63,11 +63,11 @@ def dirichlet_partition(K, supports) -> DirichletPartition:
         if size == 1:
             raise MeshError(
                 f"node {node} is isolated (no coupling with k w != 0) and not a support; "
-                "its temperature is undetermined (MODEL_SPEC §6)"
+                "its temperature is undetermined (docs/MODEL.md §6)"
             )
         raise ParameterError(
             f"supports: the connected component of node {node} ({size} nodes) holds no "
-            "Dirichlet node; the steady heat problem is singular (MODEL_SPEC §6)"
+            "Dirichlet node; the steady heat problem is singular (docs/MODEL.md §6)"
         )
     mask = np.ones(n, dtype=bool)
     mask[s] = False

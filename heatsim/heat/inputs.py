@@ -1,4 +1,4 @@
-"""Validation of the heat inputs: conductivity (Eq. 1, MODEL_SPEC §6), capacity, areas.
+"""Validation of the heat inputs: conductivity (Eq. 1, docs/MODEL.md §6), capacity, areas.
 
 Shared by ``heatsim.heat.operators`` and ``heatsim.heat.solves``; each check raises the error of
 ``heatsim.errors`` that names the node and the value.
@@ -19,7 +19,7 @@ WEIGHT_RULES = ("cotan", "clamped")
 BACKENDS = ("numba", "numpy")
 #: Grid-net forms: Eq. 9/10 exactly, or the consistent midpoint-dual variant (conduction).
 GRID_FORMS = ("printed", "midpoint")
-#: Smallest allowed k_min / k_max (MODEL_SPEC §6 "Very small k").
+#: Smallest allowed k_min / k_max (docs/MODEL.md §6 "Very small k").
 MIN_CONDUCTIVITY_RATIO = 1e-6
 #: Relative spread below which a per-node k counts as uniform for ``"isotropic"``.
 _UNIFORM_RTOL = 1e-12
@@ -35,7 +35,7 @@ def normalise_conductivity(conductivity, n_nodes: int, anisotropy: str, grid: bo
 
     Accepts a scalar, ``(n,)`` per node, or on a grid ``(n, 2)`` = ``(k_u, k_v)`` per node (Eq. 1).
     Raises ParameterError for a non-positive or non-finite k, for ``k_min < 1e-6 k_max``
-    (MODEL_SPEC §6), and for a non-uniform k with ``anisotropy="isotropic"``.
+    (docs/MODEL.md §6), and for a non-uniform k with ``anisotropy="isotropic"``.
     """
     if anisotropy not in ANISOTROPY_FORMS:
         raise ParameterError(
@@ -63,7 +63,7 @@ def normalise_conductivity(conductivity, n_nodes: int, anisotropy: str, grid: bo
     i_min = int(np.argmin(flat))
     if flat[i_min] < MIN_CONDUCTIVITY_RATIO * k_max:
         raise ParameterError(
-            f"conductivity: k_min >= {MIN_CONDUCTIVITY_RATIO:g} k_max required (MODEL_SPEC §6); "
+            f"conductivity: k_min >= {MIN_CONDUCTIVITY_RATIO:g} k_max required (docs/MODEL.md §6); "
             f"node {i_min // n_dir} has k = {flat[i_min]:g}, k_max = {k_max:g}"
         )
     if anisotropy == "isotropic" and (k_max - flat[i_min]) > _UNIFORM_RTOL * k_max:
@@ -77,7 +77,7 @@ def normalise_conductivity(conductivity, n_nodes: int, anisotropy: str, grid: bo
 
 
 def check_areas(area):
-    """MeshError when a control area is not positive (MODEL_SPEC §6 "A_i <= 0")."""
+    """MeshError when a control area is not positive (docs/MODEL.md §6 "A_i <= 0")."""
     bad = np.flatnonzero(~(area > 0.0))
     if bad.size:
         raise MeshError(f"control area of node {bad[0]} is {area[bad[0]]!r}; must be > 0")

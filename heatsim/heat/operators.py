@@ -1,4 +1,4 @@
-"""Heat operators of the heat-conduction analogy (Eq. 1-3, 9-12; MODEL_SPEC §2, §3 F5, §5, §6).
+"""Heat operators of the heat-conduction analogy (Eq. 1-3, 9-12; docs/MODEL.md §2, §3 F5, §5, §6).
 
 Every discretisation is written in one semi-discrete form on the nodes,
 
@@ -10,12 +10,12 @@ is a sum over the node's *couplings* (directed neighbour pairs ``r -> c`` with a
 geometric weight ``omega_rc``: dual length over edge length):
 
 * triangle net, Eq. 11: ``omega_rc = w_rc = 1/2 (cot a + cot b)`` (``mesh.edge_weights``) and
-  ``A_i`` the mixed Voronoi area (``mesh.control_areas``), MODEL_SPEC §8 item 13;
+  ``A_i`` the mixed Voronoi area (``mesh.control_areas``), docs/MODEL.md §8.13;
 * rectangular net, Eq. 9 as printed: ``a/(2 dt) (T^{n+1} - T^n) = k [halved non-uniform 3-point
   second differences] + q/2``. Multiplied by ``2 A_i`` with ``A_i = 1/4 (dU- + dU+)(dV- + dV+)``
   this is exactly ``omega = (1/2 (dV- + dV+)) / dU+-`` for the u-neighbours (and u <-> v), i.e. the
-  node-centred finite-volume form of MODEL_SPEC §2 (9). The rows are not symmetric. A missing
-  neighbour (open border) contributes no flux: Neumann, MODEL_SPEC §6.
+  node-centred finite-volume form of docs/MODEL.md §2 (9). The rows are not symmetric. A missing
+  neighbour (open border) contributes no flux: Neumann, docs/MODEL.md §6.
   ``grid_form="printed"`` (default) is this. On a *curved* net it is inconsistent: the dual
   length of node i is used on both faces, so the metric term of the Laplace-Beltrami operator
   (e.g. ``-tan(eta) dT/deta`` on a sphere) is lost and the error does not fall under refinement
@@ -26,7 +26,7 @@ geometric weight ``omega_rc``: dual length over edge length):
 Conductivity forms (``anisotropy``):
 
 * ``"isotropic"`` (Eq. 2, 9, 11): one uniform k; ``K_rc = -k omega_rc``, ``K_rr = sum k omega``.
-* ``"conservative"`` (MODEL_SPEC §3 F5, §4 switch table): div(k grad T) with the harmonic-mean
+* ``"conservative"`` (docs/MODEL.md §3 F5, §4 switch table): div(k grad T) with the harmonic-mean
   edge conductivity ``k_rc = 2 k_r k_c / (k_r + k_c)``; symmetric on triangle nets.
 * ``"literal"`` (Eq. 10, 12): each term carries its own node's conductivity,
   ``sum_c omega_rc (k_c T_c - k_r T_r)``, i.e. the Laplacian of ``kT`` (not div(k grad T)).
@@ -219,7 +219,7 @@ class OperatorAssembler:
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
 
     def node_bounds(self, data, omega, capacity_area):
-        """Per-node explicit step bound ``(n,)`` (s), MODEL_SPEC §5 without the safety factor.
+        """Per-node explicit step bound ``(n,)`` (s), docs/MODEL.md §5 without the safety factor.
 
         ``dt_i = C_i / K_ii`` (``a A_i / sum_j k_ij w_ij``; literal: ``k_i`` for ``k_ij``). With
         negative weights this is replaced by the Gershgorin bound ``2 C_i / (K_ii + sum_j |K_ij|)``,
@@ -260,7 +260,7 @@ class OperatorAssembler:
             warnings.warn(
                 f"{where}: {neg.size} edge(s) with negative cotangent weight (obtuse triangles); "
                 f"worst edge {worst} ({i}, {j}) w = {w[worst]:.4g}. The maximum principle is "
-                "lost (MODEL_SPEC §5, §6); use weights='clamped' or mesh.delaunay_flipped()",
+                "lost (docs/MODEL.md §5, §6); use weights='clamped' or mesh.delaunay_flipped()",
                 MeshQualityWarning,
                 stacklevel=stacklevel,
             )
@@ -325,7 +325,7 @@ def heat_operator(mesh, P=None, conductivity=1.0, anisotropy="isotropic", weight
 def explicit_heat_bound(mesh, P=None, conductivity=1.0, capacity=1.0, anisotropy="isotropic",
                         weights="cotan", nodes=None, backend="numba",
                         grid_form="printed") -> float:
-    """Largest stable forward-Euler heat step (s), MODEL_SPEC §5, *without* the safety factor.
+    """Largest stable forward-Euler heat step (s), docs/MODEL.md §5, *without* the safety factor.
 
     Triangle net: ``min_i a A_i / sum_j k_ij w_ij``; grid net (Eq. 9 as printed):
     ``min a / [2k (1/(dU- dU+) + 1/(dV- dV+))]`` (``a h^2 / (4k)`` on a uniform net); literal

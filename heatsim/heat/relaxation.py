@@ -1,4 +1,4 @@
-"""Fixed-count relaxation sweeps for the steady heat system (MODEL_SPEC §8 item 5; the O(N)
+"""Fixed-count relaxation sweeps for the steady heat system (docs/MODEL.md §8.5; the O(N)
 update the paper names as future work, seed §V).
 
 Both methods solve ``A x = b`` with ``A = K_II`` (free-node block of Eq. 9-12) approximately by

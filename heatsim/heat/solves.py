@@ -1,5 +1,5 @@
 """Time advance of the heat field: explicit, implicit, steady and relaxation solves
-(Eq. 3, 9-12; MODEL_SPEC §4 switch "heat", §5, §8 item 5).
+(Eq. 3, 9-12; docs/MODEL.md §4 switch "heat", §5, §8.5).
 
 All four work on ``theta = T - T0`` on the free nodes I of the semi-discrete system
 ``C dT/dt = -K T + Q`` (``heatsim.heat.operators``). Because ``K 1 = 0`` for the isotropic and
@@ -9,17 +9,16 @@ B (Eq. 3) simply hold ``theta = 0`` and drop out: ``C_I dtheta_I/dt = -K_II thet
 Geometry: with ``geometry="current"`` the operator is re-assembled on the points P passed to
 ``advance`` once any node has moved more than ``refresh_tol * Lbar`` (``Lbar`` = mean rest edge
 length) since the last assembly; otherwise the previous operator (and its factorisation) is
-reused, **an approximation** (MODEL_SPEC §5 "re-solve T once any node has moved more than
-0.05 L_min"; here the brief's mean edge length). ``refresh_tol=0`` re-assembles whenever P
-changes at all. ``geometry="rest"`` assembles once on the rest points and ignores P.
+reused, **an approximation** (docs/MODEL.md §5; the tolerance is a fraction of the mean edge
+length, not of L_min). ``refresh_tol=0`` re-assembles whenever P changes at all.
+``geometry="rest"`` assembles once on the rest points and ignores P.
 
 The protocol (``heatsim.heat.base.HeatSolve``, docs/CONTRACT.md): ``.reset(T=None)``,
 ``.advance(P, q, dt) -> T (n,)``, ``.T``, ``.stats`` (steps, assemblies, factorisations,
 reuses, sweeps, substeps), ``.explicit_bound(P)``, ``.fused_form``; the assembled solves add
 the operator seam of ``heatsim.heat.base.AssembledHeatSolve``.
 
-Options: every kind takes `COMMON_OPTIONS`; `KIND_OPTIONS` lists the kind-specific ones;
-`split_heat_options` splits a mapping into the two.
+Options: every kind takes `COMMON_OPTIONS`, plus its own `KIND_OPTIONS` (`split_heat_options`).
 """
 
 from __future__ import annotations
@@ -63,7 +62,7 @@ __all__ = [
 
 
 class SteadyHeatSolve(AssembledHeatSolve):
-    """Steady state ``K_II theta_I = Q_I`` by sparse direct solve (MODEL_SPEC §4 A, §8 item 5).
+    """Steady state ``K_II theta_I = Q_I`` by sparse direct solve (docs/MODEL.md §4 A, §8.5).
 
     The factorisation (splu; symmetric ordering on triangle nets with isotropic/conservative
     k, LU for grid and literal rows) is reused until the geometry is re-assembled (see the
@@ -141,7 +140,7 @@ class SteadyHeatSolve(AssembledHeatSolve):
 
 
 class ImplicitHeatSolve(AssembledHeatSolve):
-    """Backward Euler ``(C_I/dt + K_II) theta^{n+1} = C_I theta^n / dt + Q_I`` (MODEL_SPEC §4).
+    """Backward Euler ``(C_I/dt + K_II) theta^{n+1} = C_I theta^n / dt + Q_I`` (docs/MODEL.md §4).
 
     Unconditionally stable; the factorisation is cached per (geometry version, dt).
     """
@@ -176,7 +175,7 @@ class ImplicitHeatSolve(AssembledHeatSolve):
 
 
 class ExplicitHeatSolve(AssembledHeatSolve):
-    """Forward Euler exactly as Eq. 9-12, sub-stepped to the stable bound (MODEL_SPEC §5).
+    """Forward Euler exactly as Eq. 9-12, sub-stepped to the stable bound (docs/MODEL.md §5).
 
     ``theta <- theta + h/C (Q - K theta)`` on the free nodes with the geometry of the start
     of the step. If dt > safety * bound, dt is split into ``ceil(dt / (safety * bound))``
@@ -184,7 +183,7 @@ class ExplicitHeatSolve(AssembledHeatSolve):
     (``"raise"``), or the step is taken as is (``"allow"``, may blow up; for checking the bound).
 
     Options: ``safety`` (theta, default 0.9), ``on_large_dt``. The operator is re-assembled
-    once a node moved more than ``refresh_tol * Lbar`` (default 0.05, MODEL_SPEC §5).
+    once a node moved more than ``refresh_tol * Lbar`` (default 0.05, docs/MODEL.md §5).
     """
 
     kind = "explicit"
@@ -204,7 +203,7 @@ class ExplicitHeatSolve(AssembledHeatSolve):
         self._bound_version = -1
 
     def explicit_bound(self, P=None) -> float:
-        """Stable step (s) on P (None: the current operator), no safety factor (MODEL_SPEC §5)."""
+        """Stable step (s) on P (None: the current operator), no safety factor (MODEL.md §5)."""
         if P is None:
             return self._current_bound()[0]
         return self._bound_on(P)[0]
@@ -227,7 +226,7 @@ class ExplicitHeatSolve(AssembledHeatSolve):
                 raise TimeStepError(
                     f"dt: {dt:g} s exceeds the explicit heat bound safety*bound = {h_max:g} s "
                     f"(node {node}, C = {self._C[node]:g}, K_ii = "
-                    f"{self._K.data[self._asm.diag_slot[node]]:g}; MODEL_SPEC §5)")
+                    f"{self._K.data[self._asm.diag_slot[node]]:g}; docs/MODEL.md §5)")
             if self.on_large_dt == "substep":
                 n_sub = math.ceil(dt / h_max)
         return n_sub
@@ -267,7 +266,7 @@ class RelaxationHeatSolve(AssembledHeatSolve):
     ``backend="numba"|"numpy"``), ``omega`` (default 1: plain Jacobi / Gauss-Seidel).
     Warm-started from the last field; dt is ignored (a step is a pseudo-time unit). The
     operator is re-assembled once a node moved more than ``refresh_tol * Lbar`` (default
-    0.05, MODEL_SPEC §5).
+    0.05, docs/MODEL.md §5).
     """
 
     kind = "relaxation"
@@ -374,7 +373,7 @@ def split_heat_options(kind: str, options) -> tuple[dict, dict]:
 
 def make_heat_solve(kind, mesh, conductivity, capacity, supports, T0=0.0,
                     anisotropy="conservative", geometry="current", **kind_options):
-    """Build a heat solve (MODEL_SPEC §4 switch "heat"; Eq. 3, 9-12).
+    """Build a heat solve (docs/MODEL.md §4 switch "heat"; Eq. 3, 9-12).
 
     Parameters
     ----------

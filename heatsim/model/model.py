@@ -1,6 +1,6 @@
-"""HeatAnalogyModel: the heat-conduction-analogy deformation model (Eq. 4-22, MODEL_SPEC §2-§5).
+"""HeatAnalogyModel: the heat-conduction-analogy deformation model (Eq. 4-22, docs/MODEL.md §2-§5).
 
-One step (MODEL_SPEC §2 "literal loop"): set q_c from the force (Eq. 4-8), advance the heat
+One step (docs/MODEL.md §2 "literal loop"): set q_c from the force (Eq. 4-8), advance the heat
 field (Eq. 9-12, `heatsim.heat.solves`), compute the net internal force g by the closure
 (Eq. 17-19 plus §4), update by Eq. 22 (or symplectic Euler) with the supports pinned, check
 the runtime guards (§5). `simulate(protocol)` runs a load protocol and returns a `Trajectory`.
@@ -63,7 +63,7 @@ def _state_property(name: str, doc: str):
 
 
 class HeatAnalogyModel:
-    """The surface model of Zhong et al. (ICRA 2005) with the closures of MODEL_SPEC §4.
+    """The surface model of Zhong et al. (ICRA 2005) with the closures of docs/MODEL.md §4.
 
     Parameters
     ----------
@@ -99,13 +99,13 @@ class HeatAnalogyModel:
         self.supports = _node_set("supports", supports, n)
         if self.supports.size == 0:
             raise ParameterError("supports: empty; a Dirichlet/pinned set B is required "
-                                 "(MODEL_SPEC §6); allowed: a non-empty set of node ids")
+                                 "(docs/MODEL.md §6); allowed: a non-empty set of node ids")
         c = int(np.asarray(contact).reshape(()))
         if not (0 <= c < n):
             raise ParameterError(f"contact: allowed range [0, {n}); got {c}")
         if c in set(self.supports.tolist()):
             raise ParameterError(f"contact: node {c} is a support; Dirichlet overrides the "
-                                 f"source and the node is pinned (MODEL_SPEC §6)")
+                                 f"source and the node is pinned (docs/MODEL.md §6)")
         self.contact = c
         for key in ("mass", "damping", "conductivity"):
             v = getattr(p, key)
@@ -113,7 +113,7 @@ class HeatAnalogyModel:
                 raise ParameterError(f"{key}: expected a scalar or shape ({n},); got {v.shape}")
         if o.anisotropy == "literal" and p.T0 != 0.0:
             raise ParameterError(f"T0: the literal anisotropic form needs T0 = 0 (zero load must "
-                                 f"give zero motion, MODEL_SPEC §4, §6); got {p.T0!r}")
+                                 f"give zero motion, docs/MODEL.md §4, §6); got {p.T0!r}")
         self.free = np.ones(n, dtype=bool)
         self.free[self.supports] = False
 
@@ -122,7 +122,7 @@ class HeatAnalogyModel:
         bad = np.flatnonzero(~(self.areas > 0))
         if bad.size:
             raise ParameterError(f"mesh: control area of node {bad[0]} is {self.areas[bad[0]]!r}"
-                                 f"; must be > 0 (MODEL_SPEC §6)")
+                                 f"; must be > 0 (docs/MODEL.md §6)")
         self.rest_normals = np.asarray(mesh.vertex_normals(X), dtype=float)
         self.L_min = float(mesh.min_edge_length(X))
         self.L_bar = float(mesh.mean_edge_length(X))
@@ -143,7 +143,7 @@ class HeatAnalogyModel:
         weighted = o.edge_weighting == "weighted"
         if weighted and not hasattr(mesh, "edge_weights"):
             raise ParameterError("edge_weighting: 'weighted' needs a triangle net (w_ij from "
-                                 "cotangents, MODEL_SPEC §8.15); allowed for GridMesh: "
+                                 "cotangents, docs/MODEL.md §8.15); allowed for GridMesh: "
                                  "['unweighted']")
         w0 = np.asarray(mesh.edge_weights(X)) if weighted else None
         sat = o.saturation
@@ -152,7 +152,7 @@ class HeatAnalogyModel:
             weights=w0, T0=p.T0, T_sat=p.T_sat if sat else None,
             f_max=p.f_max if sat else None, backend=o.backend)
         if sat and p.T_sat is None and p.f_max is None:
-            raise ParameterError("saturation: needs T_sat and/or f_max (MODEL_SPEC §4 S); "
+            raise ParameterError("saturation: needs T_sat and/or f_max (docs/MODEL.md §4 S); "
                                  "got neither")
         self.thermal = ThermalForce(self.kernel, X, self.force_geometry_rest, w0,
                                     mesh.edge_weights if weighted else None)

@@ -1,7 +1,7 @@
 """Physical parameters and model options of the heat-analogy model, validated on the way in.
 
 `ModelParameters` holds the material and tissue constants (SI units); `ModelOptions` holds
-every switch that resolves an ambiguity of the paper (MODEL_SPEC §4, §5, §8). Both are frozen
+every switch that resolves an ambiguity of the paper (docs/MODEL.md §4, §5, §8). Both are frozen
 dataclasses; a bad value raises `heatsim.errors.ParameterError` naming the key, the allowed
 values or range, and the value given.
 """
@@ -46,7 +46,7 @@ def _check_positive(key: str, value, *, allow_zero: bool = False, allow_none: bo
 
 @dataclass(frozen=True)
 class ModelParameters:
-    """Physical constants of the model (SI units; MODEL_SPEC §1, §4, §8).
+    """Physical constants of the model (SI units; docs/MODEL.md §1, §4, §8).
 
     Attributes
     ----------
@@ -102,7 +102,7 @@ class ModelParameters:
             i = int(np.argmin(k))
             raise ParameterError(
                 f"conductivity[{i}]: allowed range [1e-6 k_max, inf) = [{1e-6 * k.max():g}, inf)"
-                f" (MODEL_SPEC §6); got {k[i]!r}")
+                f" (docs/MODEL.md §6); got {k[i]!r}")
         s(self, "conductivity", k)
         s(self, "capacity", _check_positive("capacity", self.capacity))
         if not math.isfinite(float(self.T0)):
@@ -136,7 +136,7 @@ class ModelParameters:
         return ModelParameters(**d)
 
 
-# option name -> (allowed values, MODEL_SPEC section, description)
+# option name -> (allowed values, docs/MODEL.md section, description)
 OPTION_TABLE: Mapping[str, tuple[tuple, str, str]] = MappingProxyType({
     "closure": (("L", "A", "T", "E", "W"), "§4",
                 "L literal, A tethered (default), T target displacement, E edge springs, "
@@ -165,7 +165,7 @@ OPTION_TABLE: Mapping[str, tuple[tuple, str, str]] = MappingProxyType({
 class ModelOptions:
     """Switches of the model; every choice that resolves an ambiguity of the paper.
 
-    Attributes (allowed values; MODEL_SPEC section)
+    Attributes (allowed values; docs/MODEL.md section)
     -----------------------------------------------
     closure : "L" | "A" | "T" | "E" | "W"   (§4; default "A")
     saturation : bool      S closure flag, combined with the closure (§4 S)
@@ -233,17 +233,17 @@ class ModelOptions:
                 allowed = tuple(CLOSURES)
             if not any(v is a or (type(v) is type(a) and v == a) for a in allowed):
                 raise ParameterError(
-                    f"{key}: allowed values {list(allowed)} (MODEL_SPEC {section}); got {v!r}")
+                    f"{key}: allowed values {list(allowed)} (docs/MODEL.md {section}); got {v!r}")
         closure = CLOSURES[self.closure]  # the closure declares what it combines with
         if closure.transient_heat_only and self.heat == "steady":
             raise ParameterError(
                 f"heat: closure {self.closure} needs a transient heat solve, allowed values "
-                f"['implicit', 'explicit', 'relaxation'] (MODEL_SPEC §4 {self.closure}); "
+                f"['implicit', 'explicit', 'relaxation'] (docs/MODEL.md §4 {self.closure}); "
                 f"got 'steady'")
         if self.saturation and not closure.saturation:
             allowed = sorted(k for k, cls in CLOSURES.items() if cls.saturation)
             raise ParameterError(
-                f"closure: saturation S combines with {allowed} (MODEL_SPEC §4 S); "
+                f"closure: saturation S combines with {allowed} (docs/MODEL.md §4 S); "
                 f"got {self.closure!r}")
         if self.dt is not None:
             dt = float(self.dt)

@@ -2,7 +2,7 @@
 
 A protocol is a sequence of `Segment`s, each a linear ramp of a scalar magnitude along a fixed
 unit `direction` (compressive (0, 0, -1) by default; tensile (0, 0, 1)). Force protocols give
-the contact force vector F(t); `DisplacementControl` (haptic mode, MODEL_SPEC §8.17) gives the
+the contact force vector F(t); `DisplacementControl` (haptic mode, docs/MODEL.md §8.17) gives the
 contact displacement u(t), the model reports the reaction. Hold segments may end early at
 equilibrium (§4 tolerances).
 """

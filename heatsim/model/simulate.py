@@ -46,7 +46,7 @@ def _initial_time_step(model, F_peak, d_hat):
         dt0 = o.dt
     if not dt0 > 0:
         raise ParameterError(f"dt: the automatic step is {dt0!r} (node {node0}); allowed "
-                             f"range (0, inf) (MODEL_SPEC §5)")
+                             f"range (0, inf) (docs/MODEL.md §5)")
     return dt0, o.dt is None
 
 
@@ -165,7 +165,7 @@ def simulate(model, protocol, output_times=None, record_every: int = 1,
     if drifting:
         message = (message + "; " if message else "") + (
             f"closure {o.closure} drifting: mean speed does not decay over the hold "
-            f"(MODEL_SPEC §3 F3, §4 L)")
+            f"(docs/MODEL.md §3 F3, §4 L)")
         warnings.warn(message, DriftWarning, stacklevel=3)
     positions[float(t)] = st.P.copy()
     temps[float(t)] = st.T.copy()

@@ -1,7 +1,7 @@
 """Trajectory: the result of `HeatAnalogyModel.simulate`, with VTU/XDMF export through meshio.
 
 Curves are sampled along the load direction (SI): contact force (applied, or the reaction
-F_c = m a + gamma V + g_c under displacement control, MODEL_SPEC §8.17) and contact
+F_c = m a + gamma V + g_c under displacement control, docs/MODEL.md §8.17) and contact
 displacement (P_c - X_c) . d. Node positions and temperatures are stored at the requested
 output times plus the final state; exports carry the point fields ``temperature`` and
 ``displacement`` for ParaView.

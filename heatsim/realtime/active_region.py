@@ -1,4 +1,4 @@
-"""Active region: step only the nodes a local load reaches (MODEL_SPEC §2 loop, §4, §5).
+"""Active region: step only the nodes a local load reaches (docs/MODEL.md §2 loop, §4, §5).
 
 Under a load at the contact c, the transient heat solves spread the field a bounded number of
 rings per step (Jacobi: ``sweeps`` rings, explicit: ``n_sub`` rings; both are one-ring

@@ -283,7 +283,7 @@ class FusedStepper:
             if out[1] == kernel.UNSTABLE:
                 m.guard.check_motion(st.n_steps, V, dt, st.v2, None)
                 raise StabilityError(f"speed guard tripped at step {st.n_steps} "
-                                     f"(MODEL_SPEC §5)", step=st.n_steps, node=int(out[2]))
+                                     f"(docs/MODEL.md §5)", step=st.n_steps, node=int(out[2]))
         return st.reaction.copy()
 
     def _record(self, done, dt, n_sub, kin, Vc_old, F) -> None:

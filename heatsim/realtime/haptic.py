@@ -41,7 +41,7 @@ class HapticSession:
     model : HeatAnalogyModel (reset to rest by the session)
     max_depth : deepest probe displacement |probe - X_c| (m) the time step must stay stable
         for; None = one minimum edge length (snap-through of closure A starts near 3/4 of an
-        edge, MODEL_SPEC §4 A)
+        edge, docs/MODEL.md §4 A)
     dt : sub-step (s); None = the §5 bound of the model for the force K_H * max_depth
     backend : "numba" | "numpy" for the fused kernel; ``fused=False`` uses ``model.step``
     inversion_every : updates between inverted-face checks (§6; one compiled pass), 0 = never
@@ -117,7 +117,7 @@ class HapticSession:
             if f >= 0:
                 raise StabilityError(
                     f"face {f} (nodes {self._faces[f].tolist()}) inverted at update "
-                    f"{self.n_updates} (n_t . n_t0 < 0, MODEL_SPEC §6)", step=m.n_steps,
+                    f"{self.n_updates} (n_t . n_t0 < 0, docs/MODEL.md §6)", step=m.n_steps,
                     node=int(self._faces[f, 0]))
         self._cpu.append(time.thread_time() - c0)
         self._times.append(time.perf_counter() - t0)

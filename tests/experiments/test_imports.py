@@ -1,6 +1,6 @@
-"""No import cycle among the experiments modules (imports inside functions count, and so does
-the package ``__init__`` that importing a submodule runs); and the experiments package exports
-what it always did."""
+"""The experiments package's own import rules: its package ``__init__`` files import nothing of
+the package, and it exports what it always did (import cycles, for every package, are the
+business of tests/test_architecture.py)."""
 
 from __future__ import annotations
 
@@ -53,53 +53,6 @@ def import_graph() -> dict[str, set[str]]:
                     graph[mod] |= _with_parents(t, mods)
         graph[mod] -= _with_parents(mod, mods)  # a module's own packages run before it
     return graph
-
-
-def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
-    """The strongly connected components with more than one module (Tarjan)."""
-    index, low, on, stack, out = {}, {}, set(), [], []
-    counter = [0]
-
-    def visit(v):
-        index[v] = low[v] = counter[0]
-        counter[0] += 1
-        stack.append(v)
-        on.add(v)
-        for w in sorted(graph.get(v, ())):
-            if w not in index:
-                visit(w)
-                low[v] = min(low[v], low[w])
-            elif w in on:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            comp = []
-            while True:
-                w = stack.pop()
-                on.discard(w)
-                comp.append(w)
-                if w == v:
-                    break
-            if len(comp) > 1:
-                out.append(sorted(comp))
-
-    for v in sorted(graph):
-        if v not in index:
-            visit(v)
-    return out
-
-
-def test_no_import_cycle_among_experiments_modules():
-    graph = import_graph()
-    assert "experiments.run.runner" in graph
-    assert "experiments.studies.kinds" in graph["experiments.run.runner"]  # a function import
-    assert cycles(graph) == []
-
-
-def test_the_cycle_check_finds_a_cycle():
-    graph = import_graph()
-    graph["experiments.atomic"] = graph["experiments.atomic"] | {"experiments.sweep.store"}
-    found = cycles(graph)
-    assert any({"experiments.atomic", "experiments.sweep.store"} <= set(c) for c in found)
 
 
 def test_package_inits_import_nothing_of_the_package():

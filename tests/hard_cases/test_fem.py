@@ -1,9 +1,10 @@
-"""Hard cases of the FEM references (FEM_NOTES §2): Newton cut-back, inversion, locking at
+"""Hard cases of the FEM references (docs/FEM.md §2): Newton cut-back, inversion, locking at
 nu = 0.49, and bad supports/contacts.
 
 Already covered elsewhere (docs/HARD_CASES.md): Newton failure naming the load step
-(tests/reference_fem/test_svk.py::test_newton_failure_names_the_load_step), inverted and zero-volume
-tetrahedra named (tests/reference_fem/test_solid.py::test_inverted_tet_is_an_error_naming_the_element,
+(tests/reference_fem/test_svk.py::test_newton_failure_names_the_load_step), inverted and
+zero-volume tetrahedra named
+(tests/reference_fem/test_solid.py::test_inverted_tet_is_an_error_naming_the_element,
 ::test_non_star_shaped_surface_is_an_error), the SVK dead-pressure limit point
 (tests/reference_fem/test_patch.py::test_dead_pressure_beyond_the_svk_limit_is_a_limit_point), the
 nodal point-load warning (tests/reference_fem/test_linear.py::test_point_load_warns).

@@ -1,5 +1,5 @@
 """Hard loads: large compressive and tensile loads, the SVK compression limit, loads faster
-than the explicit step (MODEL_SPEC §4 A/T, §5; FEM_NOTES §2 pitfalls).
+than the explicit step (docs/MODEL.md §4 A/T, §5; docs/FEM.md §2 pitfalls).
 
 Already covered elsewhere (docs/HARD_CASES.md): SVK dead pressure beyond K/sqrt(3) is a
 SolverError naming the limit point (tests/reference_fem/test_patch.py::
@@ -63,7 +63,7 @@ def test_closure_T_step_far_beyond_an_edge_is_a_named_jump_error(plate):
 
 
 def test_svk_uniaxial_compression_limit_point_formula():
-    """FEM_NOTES §2: P11 = (E/2) l (l^2 - 1) peaks at l = 1/sqrt(3), |P| = E/(3 sqrt 3), and
+    """docs/FEM.md §2: P11 = (E/2) l (l^2 - 1) peaks at l = 1/sqrt(3), |P| = E/(3 sqrt 3), and
     softens to 0 as l -> 0; in tension the lateral stretch vanishes at sqrt(1 + 1/nu)."""
     mat = Material(E=5.0e3, nu=0.45)
     lam = np.linspace(1e-4, 1.0, 200_001)
@@ -103,7 +103,7 @@ def test_displacement_control_far_faster_than_the_step(plate):
 
 def test_short_hold_of_a_settling_closure_A_is_not_drift(plate):
     """A 0.05 s hold (26 steps) of closure A: the speed decays geometrically; no DriftWarning
-    (regression: fixed in heatsim/model.py, drift of a restoring closure judged only over
+    (regression: fixed in heatsim's simulate loop, drift of a restoring closure judged only over
     holds >= 50 gamma/K)."""
     mdl = _model(plate)
     with warnings.catch_warnings():

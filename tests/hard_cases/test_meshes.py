@@ -1,8 +1,9 @@
-"""Hard meshes (MODEL_SPEC §6): each is either handled within tolerance or a named MeshError.
+"""Hard meshes (docs/MODEL.md §6): each is either handled within tolerance or a named MeshError.
 
 Already covered elsewhere (docs/HARD_CASES.md): slivers, non-manifold edges, inconsistent
-orientation on a tetrahedron, a node in no face, coincident nodes (tests/heatsim/geometry/test_mesh.py::
-test_invalid_meshes_are_named); negative cotangent weights warn, clamp and flip
+orientation on a tetrahedron, a node in no face, coincident nodes
+(tests/heatsim/geometry/test_mesh.py::test_invalid_meshes_are_named); negative cotangent
+weights warn, clamp and flip
 (tests/heatsim/heat/test_operators.py::test_negative_cotangent_weights_warn_and_clamp); a component
 without support and an isolated node in the heat solve (tests/heatsim/heat/test_operators.py::
 test_component_without_support_is_an_error, ::test_isolated_node_is_a_mesh_error).

@@ -1,8 +1,9 @@
-"""Hard parameters (MODEL_SPEC §5, §6): a result within tolerance, or a named error.
+"""Hard parameters (docs/MODEL.md §5, §6): a result within tolerance, or a named error.
 
 Already covered elsewhere (docs/HARD_CASES.md): contact on a support and empty supports
-(tests/heatsim/model/test_model.py::test_parameter_and_option_errors, tests/experiments/test_cli.py::
-test_contact_on_a_support_is_bad_input), 1.1 x and 2 x the time-step bound
+(tests/heatsim/model/test_model.py::test_parameter_and_option_errors,
+tests/experiments/test_cli.py::test_contact_on_a_support_is_bad_input), 1.1 x and 2 x the
+time-step bound
 (tests/heatsim/dynamics/test_integrate.py::test_requested_dt_above_bound_is_refused, ::
 test_twice_the_bound_trips_the_runtime_guard), k < 1e-6 k_max in the heat solve
 (tests/heatsim/heat/test_operators.py::test_bad_inputs_raise_named_errors).

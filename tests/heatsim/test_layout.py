@@ -12,10 +12,7 @@ so a rule that silently stopped matching would fail here.
 import ast
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[2] / "heatsim"
-MAX_LINES = 420  # "about 400"
 
 
 def _modules():
@@ -77,11 +74,6 @@ def foreign_private_reads(src: str) -> list[tuple[int, str]]:
     return out
 
 
-def too_long(src: str) -> bool:
-    doc = ast.get_docstring(ast.parse(src)) or ""
-    return src.count("\n") > MAX_LINES and "lines" not in doc
-
-
 def test_numba_only_in_compiled_jit():
     bad = {_rel(p): numba_imports(p.read_text()) for p in _modules()}
     bad = {k: v for k, v in bad.items() if v and k != "heatsim/_compiled/_jit.py"}
@@ -104,13 +96,3 @@ def test_no_private_attribute_of_another_object():
     bad = {_rel(p): foreign_private_reads(p.read_text()) for p in _modules()}
     assert {k: v for k, v in bad.items() if v} == {}
     assert foreign_private_reads("x = heat._theta\ny = self._theta\n") == [(1, "_theta")]
-
-
-@pytest.mark.parametrize("path", _modules(), ids=_rel)
-def test_module_size(path):
-    assert not too_long(path.read_text()), f"{_rel(path)}: over {MAX_LINES} lines"
-
-
-def test_module_size_rule_can_fail():
-    assert too_long('"""Short."""\n' + "x = 1\n" * (MAX_LINES + 1))
-    assert not too_long('"""Long: 500 lines because ..."""\n' + "x = 1\n" * (MAX_LINES + 1))

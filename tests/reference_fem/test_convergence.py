@@ -47,7 +47,7 @@ def test_reference_solid_shares_the_surface():
 
 
 def test_superquadric_contact_stiffness_regression():
-    """Stored numbers of docs/FEM_REFERENCE.md's study (level 0, 2 layers, P1, 0.1 N)."""
+    """Stored numbers of docs/FEM.md §4's study (level 0, 2 layers, P1, 0.1 N)."""
     df = superquadric_study(configs=[(0, 2, 1)])
     assert_allclose(df["contact_stiffness"].iloc[0], 117.72834921888301, rtol=1e-6)
     assert_allclose(df["rms_surface_displacement"].iloc[0], 0.00011506934011665002, rtol=1e-6)

@@ -1,4 +1,4 @@
-"""Closed-form checks of FEM_NOTES §4: affine patch test, hydrostatic dead pressure, SVK bar."""
+"""Closed-form checks of docs/FEM.md §4: affine patch test, hydrostatic dead pressure, SVK bar."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The closures of MODEL_SPEC §4: how the internal forces close the dynamics.
+"""The closures of docs/MODEL.md §4: how the internal forces close the dynamics.
 
 Every closure module registers itself on import (``@register("X")``, as meshio's format
 packages do); this list is the one place that names them all. Adding a closure touches its own

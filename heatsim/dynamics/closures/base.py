@@ -46,7 +46,7 @@ CLOSURES: dict[str, type] = {}
 
 
 def register(name: str):
-    """Class decorator: register a closure under `name` (MODEL_SPEC §4)."""
+    """Class decorator: register a closure under `name` (docs/MODEL.md §4)."""
     def deco(cls):
         cls.name = name
         CLOSURES[name] = cls
@@ -93,7 +93,7 @@ def make_closure(name: str, ctx: ClosureContext) -> Closure:
     try:
         cls = CLOSURES[name]
     except KeyError:
-        raise ParameterError(f"closure: allowed values {sorted(CLOSURES)} (MODEL_SPEC §4); "
+        raise ParameterError(f"closure: allowed values {sorted(CLOSURES)} (docs/MODEL.md §4); "
                              f"got {name!r}") from None
     return cls(ctx)
 

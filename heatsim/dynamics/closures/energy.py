@@ -1,4 +1,4 @@
-"""Closure W: the energy-limited (power) source, no restoring term (MODEL_SPEC §4 W)."""
+"""Closure W: the energy-limited (power) source, no restoring term (docs/MODEL.md §4 W)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Closure L: the literal model, g = g^th only (MODEL_SPEC §4 L)."""
+"""Closure L: the literal model, g = g^th only (docs/MODEL.md §4 L)."""
 
 from __future__ import annotations
 

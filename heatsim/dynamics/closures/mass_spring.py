@@ -1,5 +1,5 @@
 """The surface mass-spring baseline as closure "M" (the classic real-time model the paper argues
-against; MODEL_SPEC §4 E without the thermal load).
+against; docs/MODEL.md §4 E without the thermal load).
 
 Net internal force of Eq. 20 (m a + gamma v + g = F):
 

@@ -1,4 +1,4 @@
-"""Closure E: edge springs plus the thermal load (MODEL_SPEC §4 E)."""
+"""Closure E: edge springs plus the thermal load (docs/MODEL.md §4 E)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Closure T: temperature-driven target displacement with a kinematic contact (MODEL_SPEC §4 T)."""
+"""Closure T: temperature-driven target displacement, kinematic contact (docs/MODEL.md §4 T)."""
 
 from __future__ import annotations
 

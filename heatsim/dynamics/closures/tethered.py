@@ -1,4 +1,4 @@
-"""Closure A (default): the thermal force plus a tether to the rest position (MODEL_SPEC §4 A)."""
+"""Closure A (default): the thermal force plus a tether to rest (docs/MODEL.md §4 A)."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ class Tethered(Closure):
         return self.thermal_stiffness(P, T) + self.ctx.kappa
 
     def check_load(self, F_mag: float, d_hat, stacklevel: int = 2) -> None:
-        """MODEL_SPEC §6: warn when the contact's negative stiffness 1.73 Q / Lbar^2 (F4,
+        """docs/MODEL.md §6: warn when the contact's negative stiffness 1.73 Q / Lbar^2 (F4,
         Q = q_c A_c) exceeds 0.5 kappa_c (A snaps through near 1.73 Q / L^2 = kappa_c)."""
         if F_mag <= 0:
             return
@@ -37,7 +37,7 @@ class Tethered(Closure):
                 f"load |F| = {F_mag:.4g} N: the contact's thermal negative stiffness "
                 f"1.73 Q/L^2 = {neg:.4g} N/m exceeds 0.5 kappa_c = {0.5 * kc:.4g} N/m; closure "
                 f"A may snap through near |F| = {F_mag * np.sqrt(kc / neg):.4g} N "
-                f"(MODEL_SPEC §4 A, §6)", SnapThroughWarning, stacklevel=stacklevel + 1)
+                f"(docs/MODEL.md §4 A, §6)", SnapThroughWarning, stacklevel=stacklevel + 1)
 
     def bookkeeping(self, P, T, g, free) -> dict:
         """``sum_free_g_th`` and the tether sum ``sum_free kappa (P - X)``."""

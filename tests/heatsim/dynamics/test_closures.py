@@ -1,4 +1,4 @@
-"""Closures of MODEL_SPEC §4: registry, A tethered, T target displacement, E springs, W, S."""
+"""Closures of docs/MODEL.md §4: registry, A tethered, T target displacement, E springs, W, S."""
 
 import numpy as np
 import pytest

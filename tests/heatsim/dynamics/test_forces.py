@@ -1,4 +1,4 @@
-"""Internal forces from the temperature field (Eq. 17-19, MODEL_SPEC §3 F2, §4 E/S, §5)."""
+"""Internal forces from the temperature field (Eq. 17-19, docs/MODEL.md §3 F2, §4 E/S, §5)."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Integrators (Eq. 22, symplectic Euler), automatic time step and guards (MODEL_SPEC §5)."""
+"""Integrators (Eq. 22, symplectic Euler), automatic time step and guards (docs/MODEL.md §5)."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Heat source from the external force (Eq. 4-8, MODEL_SPEC §4 A, §8.7-10)."""
+"""Heat source from the external force (Eq. 4-8, docs/MODEL.md §4 A, §8.7-10)."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Shapes of MODEL_SPEC §7: superquadric nets, plane, sphere, support and contact selection."""
+"""Shapes of docs/MODEL.md §7: superquadric nets, plane, sphere, support and contact selection."""
 
 import numpy as np
 import pytest

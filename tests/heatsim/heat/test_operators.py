@@ -1,4 +1,4 @@
-"""Heat operators (Eq. 1-3, 9-12; MODEL_SPEC §2, §3 F1/F5, §6): exact and manufactured
+"""Heat operators (Eq. 1-3, 9-12; docs/MODEL.md §2, §3 F1/F5, §6): exact and manufactured
 solutions with observed convergence rates, grid/triangle agreement, anisotropy forms, bad
 inputs and the numba/numpy backends."""
 
@@ -123,7 +123,7 @@ def test_grid_and_triangle_nets_agree_on_a_plane():
     """On a tensor-product plane net, Eq. 9 (grid) and Eq. 11 (right triangles) coincide:
 
     the cotangent of the right angle is 0, w = 1/2 (dV- + dV+)/dU, and the Voronoi area is
-    1/4 (dU- + dU+)(dV- + dV+) (MODEL_SPEC §2 (9)). Same steady field to rounding.
+    1/4 (dU- + dU+)(dV- + dV+) (docs/MODEL.md §2 (9)). Same steady field to rounding.
     """
     g = _mapped_grid(17)
     t = _tensor_trimesh(g)
@@ -183,7 +183,7 @@ def _plane_problem(n=15):
 
 
 def test_f1_isotropic_steady_temperature_scales_as_one_over_k():
-    """MODEL_SPEC §3 F1 prerequisite: T - T0 is proportional to 1/k (so k T is k-free)."""
+    """docs/MODEL.md §3 F1 prerequisite: T - T0 is proportional to 1/k (so k T is k-free)."""
     t, q = _plane_problem()
     T1 = make_heat_solve("steady", t, 0.4, 1.0, t.boundary_nodes).advance(None, q, None)
     T2 = make_heat_solve("steady", t, 4.0, 1.0, t.boundary_nodes).advance(None, q, None)
@@ -203,7 +203,7 @@ def test_literal_and_conservative_agree_for_uniform_k():
 
 def test_literal_and_conservative_differ_for_per_node_k_f5():
     """Per-node k (a low-k block, k = 0.01 as in Fig. 4): the forms differ. The literal form
-    (Eq. 12) solves Lap(kT) = -q, so k T equals the uniform k = 1 field (MODEL_SPEC §3 F5)."""
+    (Eq. 12) solves Lap(kT) = -q, so k T equals the uniform k = 1 field (docs/MODEL.md §3 F5)."""
     t, q = _plane_problem()
     x, y = t.points[:, 0], t.points[:, 1]
     k = np.where((x > 0.1) & (y > 0.1), 0.01, 1.0)
@@ -217,7 +217,7 @@ def test_literal_and_conservative_differ_for_per_node_k_f5():
 
 
 def test_conservative_edge_conductivity_is_harmonic_mean():
-    """K_ij = -2 k_i k_j / (k_i + k_j) w_ij off the diagonal, rows sum to zero (MODEL_SPEC F5)."""
+    """K_ij = -2 k_i k_j / (k_i + k_j) w_ij off the diagonal, rows sum to 0 (MODEL.md §3 F5)."""
     m = shapes.sphere_trimesh(1)
     k = np.random.default_rng(3).uniform(0.1, 2.0, m.n_nodes)
     op = heat_operator(m, None, k, "conservative")
@@ -341,7 +341,7 @@ def test_numba_and_numpy_assembly_agree(net, anisotropy):
 
 
 def test_explicit_bound_formula_uniform_grid():
-    """MODEL_SPEC §5: a h^2 / (4 k) on a uniform net (Eq. 9 as printed)."""
+    """docs/MODEL.md §5: a h^2 / (4 k) on a uniform net (Eq. 9 as printed)."""
     g = shapes.plane_grid(9, 9, size=(0.8, 0.8))
     h, a, k = 0.1, 2.0, 0.4
     assert_allclose(explicit_heat_bound(g, None, k, a), a * h**2 / (4 * k), rtol=1e-12)

@@ -1,4 +1,4 @@
-"""Heat solves (MODEL_SPEC §4 switch "heat", §5, §8 item 5): explicit, implicit and relaxation
+"""Heat solves (docs/MODEL.md §4 switch "heat", §5, §8.5): explicit, implicit and relaxation
 converge to the steady field, Dirichlet nodes hold T0, the explicit bound is sharp, the
 factorisation is reused as documented, bad options raise named errors."""
 
@@ -131,7 +131,7 @@ def _run_explicit(mesh, supports, factor, steps=300):
 
 @pytest.mark.parametrize("net", ["grid", "tri"])
 def test_explicit_bound_is_sharp(net):
-    """MODEL_SPEC §5: stable (maximum principle) at 1.0 x bound, blows up at 2 x bound."""
+    """docs/MODEL.md §5: stable (maximum principle) at 1.0 x bound, blows up at 2 x bound."""
     if net == "grid":  # Eq. 9 as printed: a h^2 / (4k)
         m = shapes.plane_grid(15, 15, size=(1.0, 1.0))
         B = m.boundary_nodes
@@ -287,7 +287,7 @@ def test_time_steps_on_a_discrete_eigenmode(kind):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_clamped_weights_keep_the_maximum_principle(seed):
     """Obtuse cushion mesh, random per-node k, q >= 0: with weights="clamped" (an M-matrix,
-    MODEL_SPEC §5, §6) the steady and explicit fields never fall below T0."""
+    docs/MODEL.md §5, §6) the steady and explicit fields never fall below T0."""
     m = shapes.superquadric_trimesh()
     k = np.random.default_rng(seed).uniform(0.01, 1.0, m.n_nodes)
     q = np.zeros(m.n_nodes)

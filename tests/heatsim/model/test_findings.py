@@ -1,4 +1,4 @@
-"""Findings F1-F6 (MODEL_SPEC §3) and the validation invariants of §9, one test each."""
+"""Findings F1-F6 (docs/MODEL.md §3) and the validation invariants of §9, one test each."""
 
 import numpy as np
 import pytest
