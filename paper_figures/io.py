@@ -30,11 +30,10 @@ __all__ = [
     "describe_criteria",
 ]
 
-#: (force exponent, length exponent) of the displayed scene quantities (experiments/units.py)
+#: (force exponent, length exponent) of the quantities the figures label in scene units:
+#: physics (damping is force/velocity), not a unit table; the units' sizes come from runs.csv
 _DIMENSIONS = {"damping": (1, -1), "conductivity": (0, 2), "length": (0, 1),
                "force": (1, 0), "stiffness": (1, -1), "modulus": (1, -2)}
-_LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
-_FORCE_UNITS = {"N": 1.0, "kgf": 9.80665}
 
 
 class MissingResults(Exception):
@@ -188,16 +187,16 @@ def scene_value(row: Mapping, key: str, dim: str) -> float:
     """A parameter of a runs.csv row converted back to the scene's own units.
 
     runs.csv stores SI values; a scene in seed units (cm, kgf) gives e.g. damping in
-    kgf s/cm. ``units.length`` / ``units.force`` columns, when present, name the units.
+    kgf s/cm. The columns ``units.length_in_m`` and ``units.force_in_N`` (written by the
+    runner) give the size of the scene's units; without them the row is taken as SI.
     """
     keys = list(row.keys())
     col = key if key in keys else next((c for c in keys if str(c).endswith("." + key)), key)
     v = float(row[col])
-    length = str(row.get("units.length", "m"))
-    force = str(row.get("units.force", "N"))
+    length = float(row.get("units.length_in_m", 1.0))
+    force = float(row.get("units.force_in_N", 1.0))
     p, q = _DIMENSIONS[dim]
-    f = _FORCE_UNITS.get(force, 1.0) ** p * _LENGTH_UNITS.get(length, 1.0) ** q
-    return v / f
+    return v / (force ** p * length ** q)
 
 
 class Needs:

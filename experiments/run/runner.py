@@ -40,12 +40,18 @@ def _on_alarm(signum, frame):
 
 def scene_columns(scene: Scene) -> dict:
     """The scene's parameters as dotted columns (SI), plus run_id and name (the study.* keys
-    only for a study's runs)."""
+    only for a study's runs), and the size of the scene's own units in SI
+    (``units.length_in_m``, ``units.force_in_N``), so that a reader of runs.csv converts a
+    value back to the scene's units without a unit table of its own."""
+    from experiments.scene.units import FORCE_UNITS, LENGTH_UNITS
+
     cols = {"run_id": scene.run_id, "name": scene.name}
     study = scene["study.kind"] != "scene"
     for k, v in scene.values.items():
         if k != "name" and (study or not k.startswith("study.")):
             cols[k] = v
+    cols["units.length_in_m"] = LENGTH_UNITS[scene["units.length"]]
+    cols["units.force_in_N"] = FORCE_UNITS[scene["units.force"]]
     return cols
 
 

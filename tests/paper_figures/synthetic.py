@@ -99,6 +99,7 @@ def _fields(pts, faces, contact, supports, direction, depth, width, k, closure_g
 
 def _row(run_id, name, **params):
     base = {"run_id": run_id, "name": name, "units.length": "cm", "units.force": "kgf",
+            "units.length_in_m": 0.01, "units.force_in_N": 9.80665,
             "geometry.shape": "superquadric", "load.direction": "compressive",
             "load.rate": 0.1 * KGF, "model.closure": "A", "model.anisotropy": "isotropic",
             "model.conductivity": 0.4e-4, "model.damping": 10 * KGF / 0.01, "status": "ok",
