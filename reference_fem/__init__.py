@@ -9,6 +9,7 @@ surface displacements are in the SurfaceMesh's node order. ``reference_solid`` a
 and the studies.
 """
 
+from reference_fem.condensed import CondensedLinear
 from reference_fem.convergence import REFERENCE, reference_solid
 from reference_fem.errors import PointLoadWarning, SolverError
 from reference_fem.linear import linear_stiffness, rigid_body_modes, solve_constrained, solve_linear
@@ -73,4 +74,5 @@ __all__ = [
     "reference_solid",
     "SolverError",
     "PointLoadWarning",
+    "CondensedLinear",
 ]
