@@ -6,11 +6,21 @@ ids, and solve with ``solve_linear`` or ``solve_svk``; both return a ``FEMResult
 surface displacements are in the SurfaceMesh's node order. ``reference_solid`` and
 ``REFERENCE`` give the discretisation chosen by the convergence study (docs/FEM_REFERENCE.md);
 ``reference_fem.bench.run_fem_bench`` and ``reference_fem.convergence`` hold the benchmark
-and the studies.
+and the studies. The peers a practitioner would pick instead: ``CondensedLinear`` (the
+precomputed surface compliance, "condensed_linear") and co-rotational FEM
+(``solve_corotational``, the stateful ``Corotational``; "fem_corotational").
 """
 
 from reference_fem.condensed import CondensedLinear
 from reference_fem.convergence import REFERENCE, reference_solid
+from reference_fem.corotational import CorotationalAssembler, polar_rotation
+from reference_fem.corotational_model import Corotational
+from reference_fem.corotational_solve import (
+    CorotationalOptions,
+    corotational_path,
+    implicit_step,
+    solve_corotational,
+)
 from reference_fem.errors import PointLoadWarning, SolverError
 from reference_fem.linear import linear_stiffness, rigid_body_modes, solve_constrained, solve_linear
 from reference_fem.loads import (
@@ -75,4 +85,11 @@ __all__ = [
     "SolverError",
     "PointLoadWarning",
     "CondensedLinear",
+    "CorotationalAssembler",
+    "polar_rotation",
+    "CorotationalOptions",
+    "corotational_path",
+    "implicit_step",
+    "solve_corotational",
+    "Corotational",
 ]
