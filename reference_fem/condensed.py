@@ -296,18 +296,22 @@ class CondensedLinear:
             raise ParameterError("update: no contact prepared (call prepare(contact) first)")
         if (force is None) == (displacement is None):
             raise ParameterError("update: give exactly one of force= and displacement=")
+        vec = np.asarray(force if force is not None else displacement, dtype=np.float64)
+        if vec.shape != (3,) or not np.isfinite(vec).all():
+            name = "force" if force is not None else "displacement"
+            raise ParameterError(f"update: {name} must be a finite 3-vector, got {vec!r}")
         if force is not None:
-            F = np.asarray(force, dtype=np.float64)
+            F = vec
             u = p.C_load @ (p.load @ F)
             out = F.copy()
         else:
-            d = np.asarray(displacement, dtype=np.float64)
+            d = vec
             if components == "full":
                 sel, C, S = p.prescribed["full"]
                 f = S @ d[p.comp]
                 out = np.bincount(p.comp, weights=f, minlength=3)
             elif components == "direction":
-                if d.shape != (3,) or np.count_nonzero(d) != 1:
+                if np.count_nonzero(d) != 1:
                     raise ParameterError("update: components='direction' needs an axis-aligned "
                                          f"displacement, got {tuple(d)}")
                 axis = int(np.flatnonzero(d)[0])

@@ -88,6 +88,7 @@ class Corotational:
             raise ParameterError(f"rayleigh must be (alpha >= 0, beta >= 0), got {rayleigh}")
         self.supports = supports
         self._patch = None
+        self.last_path = None  # the continuation record of the last equilibrium()
         self.reset()
         self._n = {"equilibria": 0, "factorisations": 0, "iterations": 0, "steps": 0}
         self._t = {"setup": time.perf_counter() - t0, "equilibria": 0.0, "steps": 0.0}
@@ -116,13 +117,17 @@ class Corotational:
         if (force is None) == (displacement is None):
             raise ParameterError("give exactly one of force= and displacement=")
         sup = b.support_dofs
+        vec = np.asarray(force if force is not None else displacement, dtype=np.float64)
+        if vec.shape != (3,) or not np.isfinite(vec).all():
+            name = "force" if force is not None else "displacement"
+            raise ParameterError(f"{name} must be a finite 3-vector, got {vec!r}")
         if force is not None:
-            return self._unit @ np.asarray(force, dtype=np.float64), sup, np.zeros(sup.size)
-        d = np.asarray(displacement, dtype=np.float64)
+            return self._unit @ vec, sup, np.zeros(sup.size)
+        d = vec
         if components == "full":
             pd = b.contact_dofs
         elif components == "direction":
-            if d.shape != (3,) or np.count_nonzero(d) != 1:
+            if np.count_nonzero(d) != 1:
                 raise ParameterError("components='direction' needs an axis-aligned "
                                      f"displacement, got {tuple(d)}")
             pd = b.contact_dofs[b.contact_dofs % 3 == int(np.flatnonzero(d)[0])]

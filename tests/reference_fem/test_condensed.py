@@ -138,6 +138,8 @@ def test_errors_name_the_problem(surface, solid):
         m.update(force=(0, 0, -1), displacement=(0, 0, -1e-3))
     with pytest.raises(ParameterError, match="axis-aligned"):
         m.update(displacement=(1e-3, 0, -1e-3), components="direction")
+    with pytest.raises(ParameterError, match="force must be a finite 3-vector"):
+        m.update(force=(0, -1))
     with pytest.raises(ParameterError, match="components must be"):
         m.update(displacement=(0, 0, -1e-3), components="normal")
     with pytest.raises(ParameterError, match="support DOF"):

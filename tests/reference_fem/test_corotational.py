@@ -307,6 +307,8 @@ def test_errors(surface, solid, patch):
         model.equilibrium()
     with pytest.raises(ParameterError, match="axis-aligned"):
         model.step(0.01, displacement=(1e-3, 0, 1e-3), components="direction")
+    with pytest.raises(ParameterError, match="displacement must be a finite 3-vector"):
+        model.equilibrium(displacement=(0.0, np.nan, 1e-3))
     with pytest.raises(ParameterError, match="dt must be > 0"):
         model.step(0.0, force=(0, 0, -0.1))
     with pytest.raises(SolverError, match="load step 1"):
