@@ -138,6 +138,16 @@ class CondensedLinear:
     order : int
         1 (P1) or 2 (P2) tetrahedra.
 
+    Attributes
+    ----------
+    rows : (n_rows,) int64
+        The surface DOFs the compliance columns are read at: the surface vertices in
+        (node, component) order (the first 3 n_surface), then for P2 the surface edge DOFs.
+    row_is_free : (n_rows,) bool
+        False on support DOFs (their rows are zero).
+    support_dofs : int64
+        DOFs fixed by the supports.
+
     The stiffness is assembled at construction; the factorisation happens at the first
     :meth:`prepare` (lazily). Usage::
 
@@ -146,6 +156,9 @@ class CondensedLinear:
         U, force = model.update(force=(0, 0, -0.05))       # (n_surface, 3) m, (3,) N
         U, force = model.update(displacement=(0, 0, -6e-3))
     """
+
+    #: the model's name in curves.csv
+    model_name = MODEL_NAME
 
     def __init__(self, solid, material, supports, order: int = 1):
         t0 = time.perf_counter()
@@ -169,6 +182,7 @@ class CondensedLinear:
         self.rows = np.concatenate([vert, edges])
         self.n_surface = len(solid.surface_to_fem)
         self._row_free = self._free_index[self.rows]  # -1 on supports: zero rows
+        self.row_is_free = self._row_free >= 0  # rows that are not support DOFs
         self._cols = np.zeros((self.rows.size, 0))
         self._col_of = np.full(n, -1, dtype=np.int64)
         self._lu = None
@@ -217,7 +231,7 @@ class CondensedLinear:
 
     def precompute_surface(self) -> None:
         """Every surface column: the full surface compliance of Bro-Nielsen & Cotin (1996)."""
-        self.columns(self.rows[self._row_free >= 0])
+        self.columns(self.rows[self.row_is_free])
 
     def prepare(self, contact, point_load: bool = False) -> CondensedPatch:
         """Precompute (or fetch from the cache) the operators of a contact; it becomes active.

@@ -18,6 +18,7 @@ import numpy as np
 
 from reference_fem.corotational import CorotationalAssembler
 from reference_fem.corotational_solve import (
+    MODEL_NAME,
     CorotationalOptions,
     _free_mask,
     continuation,
@@ -74,6 +75,9 @@ class Corotational:
         for k in range(1, n + 1):                               # interactive
             U, force = model.step(1e-2, displacement=(0, 0, -6e-3 * k / n))
     """
+
+    #: the model's name in curves.csv
+    model_name = MODEL_NAME
 
     def __init__(self, solid, material, supports, order: int = 1, density: float = 1000.0,
                  rayleigh=(0.0, 0.0), options: CorotationalOptions | None = None):

@@ -93,6 +93,7 @@ def test_columns_are_cached_and_shared(surface, solid):
     m.prepare(small)
     n_small = m.stats.n_columns
     assert n_small == 3 * small.nodes.size
+    assert m.model_name == "condensed_linear"
     m.prepare(small)  # cached: no new columns, no new patch
     assert (m.stats.n_columns, m.stats.n_patches) == (n_small, 1)
     big = contact_patch(surface, top, radius=0.016)
@@ -114,8 +115,8 @@ def test_surface_compliance_is_symmetric(surface, solid):
     """Maxwell-Betti: the full surface compliance C_SS (Bro-Nielsen & Cotin) is symmetric."""
     m = CondensedLinear(solid, MAT, support_bottom(surface), order=1)
     m.precompute_surface()
-    free = m.rows[m._row_free >= 0]
-    C = m.columns(free)[m._row_free >= 0]
+    free = m.rows[m.row_is_free]
+    C = m.columns(free)[m.row_is_free]
     assert C.shape == (free.size, free.size)
     assert_allclose(C, C.T, rtol=0, atol=1e-10 * np.abs(C).max())
     assert np.all(np.diag(C) > 0)

@@ -289,6 +289,7 @@ def test_runner_equilibrium_steps_and_continuation(surface, solid, patch):
     assert_allclose(U, ref.surface_displacement[-1], rtol=0, atol=1e-6 * np.abs(U).max())
     assert_allclose(force, ref.contact_reaction[-1], rtol=0, atol=1e-5 * np.abs(force).max())
     s = model.stats
+    assert model.model_name == "fem_corotational"
     assert (s.equilibria, s.steps) == (3, 40)
     assert s.factorisations >= 3
     assert s.seconds_setup > 0
