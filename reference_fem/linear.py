@@ -154,4 +154,6 @@ def solve_linear(
         n_dofs=int(basis.N),
         n_tets=solid.n_tets,
         info=info,
+        solution=s[:, None] * u[None, :],
+        solid=solid,
     )

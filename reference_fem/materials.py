@@ -1,4 +1,4 @@
-"""Isotropic materials: linear elasticity and St Venant-Kirchhoff (FEM_NOTES §1, §2, §4).
+"""Isotropic materials: E, nu, SVK stresses, SVK and neo-Hookean closed forms (FEM_NOTES §1-4).
 
 .. math::
 
@@ -7,7 +7,20 @@
 
 Stress functions take deformation gradients of shape ``(..., 3, 3)`` and are vectorised over
 the leading axes. The closed forms of FEM_NOTES §4 (uniaxial bar, hydrostatic dead pressure)
-live here too, so the tests and the solver share one statement of them.
+live here too, so the tests and the solver share one statement of them; so do the
+neo-Hookean closed forms (docs/FEM.md §4): hydrostatic F = alpha I under dead pressure p,
+
+.. math::
+
+    P = \\frac{\\mu (\\alpha^2 - 1) + 3 \\lambda \\ln\\alpha}{\\alpha} I = -p I,
+
+and uniaxial stress with free lateral faces, F = diag(l1, l2, l2): P22 = 0 gives
+mu (l2^2 - 1) + lam ln(l1 l2^2) = 0 (one root, the left side increases with l2), then
+P11 = mu (l1 - 1/l1) + lam ln(l1 l2^2) / l1.
+
+The constitutive laws used by the solvers are :mod:`reference_fem.laws`; the vectorised
+assembler is :mod:`reference_fem.assembler` (``ElasticityAssembler`` is still importable
+from here).
 """
 
 from __future__ import annotations
@@ -27,6 +40,10 @@ __all__ = [
     "svk_uniaxial_stress",
     "svk_uniaxial_lateral_stretch",
     "svk_hydrostatic_stretch",
+    "neo_hookean_hydrostatic_stretch",
+    "neo_hookean_uniaxial_lateral_stretch",
+    "neo_hookean_uniaxial_stress",
+    "ElasticityAssembler",
 ]
 
 
@@ -137,113 +154,55 @@ def svk_hydrostatic_stretch(pressure: float, material: Material) -> float:
     return float(real[real >= 1.0 / np.sqrt(3.0) - 1e-12].max())
 
 
-@dataclass(frozen=True)
-class Kinematics:
-    """Deformation at the quadrature points of one iterate: F, S, det F, each ``(M, Q, ...)``."""
+def _increasing_root(f, lo: float, hi: float) -> float:
+    """Root of an increasing scalar function on (lo, hi), bracket widened upward if needed."""
+    from scipy.optimize import brentq
 
-    F: np.ndarray
-    S: np.ndarray
-    detF: np.ndarray
+    while f(hi) < 0:
+        lo, hi = hi, 2.0 * hi
+    return float(brentq(f, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=500))
 
 
-class ElasticityAssembler:
-    """Vectorised SVK residual and consistent tangent on a vector P1/P2 tetrahedral basis.
+def neo_hookean_hydrostatic_stretch(pressure: float, material: Material) -> float:
+    """Stretch alpha of a neo-Hookean body under dead pressure p (Pa, > 0 compresses).
 
-    F and S are computed once per iterate at every quadrature point (:meth:`kinematics`) and
-    the element arrays are formed with batched matrix products over all elements at once
-    (FEM_NOTES §2 "Assembly cost"); the global CSR pattern and the scatter map are built once.
-    With a = (local node, component), A_ai = (F grad phi_a)_i, the tangent is
-
-    .. math::
-
-        K_{ai,bk} = \\int \\lambda A_{ai} A_{bk}
-                   + \\mu [ (F F^T)_{ik} \\nabla\\phi_a\\cdot\\nabla\\phi_b
-                   + A_{bi} A_{ak} ] + \\delta_{ik} \\nabla\\phi_a \\cdot S \\nabla\\phi_b \\, dX,
-
-    which at F = I, S = 0 is the linear elasticity stiffness.
-
-    Parameters
-    ----------
-    basis : skfem.CellBasis
-        Vector basis ``ElementVector(ElementTetP1|P2)`` (interleaved DOFs).
-    material : Material
-    intorder : int or None
-        Quadrature order; default 1 for P1 (F is constant per element) and 4 for P2 (exact
-        for the SVK integrands).
+    Solves mu (alpha^2 - 1) + 3 lam ln(alpha) + p alpha = 0 (module docstring). For p >= 0
+    the left side increases with alpha on (0, 1], so the root is unique; in tension the
+    smallest root above 1 is returned (unique while p > -2 sqrt(6 lam mu)).
     """
+    lam, mu = material.lame
 
-    def __init__(self, basis, material: Material, intorder: int | None = None):
-        import skfem
+    def f(a):
+        return mu * (a * a - 1.0) + 3.0 * lam * np.log(a) + pressure * a
 
-        scalar = basis.elem.elem
-        order = scalar.maxdeg
-        self.material = material
-        self.n_dofs = int(basis.N)
-        sb = skfem.Basis(basis.mesh, scalar, intorder=intorder or (1 if order == 1 else 4))
-        grads = np.stack([sb.basis[a][0].grad for a in range(sb.Nbfun)])  # (N, 3, M, Q)
-        self.dphi = np.ascontiguousarray(grads.transpose(2, 3, 0, 1))  # (M, Q, N, 3)
-        self.dx = np.ascontiguousarray(sb.dx)  # (M, Q)
-        self.n_local = sb.Nbfun
-        sd = sb.element_dofs.T.astype(np.int64)  # (M, N) scalar DOFs
-        self.edofs = (3 * sd[:, :, None] + np.arange(3)).reshape(len(sd), -1)  # (M, 3N)
-        rows = np.broadcast_to(self.edofs[:, :, None], (len(sd), 3 * sb.Nbfun, 3 * sb.Nbfun))
-        cols = np.broadcast_to(self.edofs[:, None, :], rows.shape)
-        keys = rows.ravel() * self.n_dofs + cols.ravel()
-        ukeys, self._scatter = np.unique(keys, return_inverse=True)
-        self._indices = (ukeys % self.n_dofs).astype(np.int32)
-        self._indptr = np.searchsorted(ukeys // self.n_dofs, np.arange(self.n_dofs + 1)).astype(
-            np.int32
+    if pressure >= 0:
+        return _increasing_root(f, 1e-300, 1.0) if pressure > 0 else 1.0
+    return _increasing_root(f, 1.0, 2.0)
+
+
+def neo_hookean_uniaxial_lateral_stretch(stretch, material: Material):
+    """Lateral stretch l2 of the uniaxial neo-Hookean bar: mu (l2^2 - 1) + lam ln(l1 l2^2) = 0."""
+    lam, mu = material.lame
+    l1 = np.asarray(stretch, dtype=np.float64)
+    out = np.empty(l1.shape)
+    for idx, s in np.ndenumerate(l1):  # scalar root per requested stretch (not a mesh loop)
+        out[idx] = _increasing_root(
+            lambda x, s=s: mu * (x * x - 1.0) + lam * np.log(s * x * x), 1e-300, 2.0
         )
-        self._nnz = ukeys.size
+    return out if out.ndim else float(out)
 
-    def kinematics(self, u: np.ndarray) -> Kinematics:
-        """F = I + grad u, S(F) and det F at every quadrature point of every element."""
-        U = u[self.edofs].reshape(len(self.edofs), self.n_local, 3)  # (M, N, 3)
-        G = np.matmul(U.transpose(0, 2, 1)[:, None], self.dphi)  # (M, Q, 3, 3)
-        F = G + np.eye(3)
-        return Kinematics(F, svk_second_pk(F, self.material), det3(F))
 
-    def internal_force(self, kin: Kinematics) -> np.ndarray:
-        """Internal force vector R_int(u) = int P : grad v dX (N), ``(n_dofs,)``."""
-        P = _mm33(kin.F, kin.S) * self.dx[:, :, None, None]
-        Re = np.matmul(self.dphi, P.transpose(0, 1, 3, 2)).sum(axis=1)  # (M, N, 3)
-        return np.bincount(self.edofs.ravel(), weights=Re.ravel(), minlength=self.n_dofs)
+def neo_hookean_uniaxial_stress(stretch, material: Material):
+    """Nominal stress P11 (Pa) of the uniaxial neo-Hookean bar with free lateral faces."""
+    lam, mu = material.lame
+    l1 = np.asarray(stretch, dtype=np.float64)
+    l2 = neo_hookean_uniaxial_lateral_stretch(l1, material)
+    return mu * (l1 - 1.0 / l1) + lam * np.log(l1 * l2 * l2) / l1
 
-    def energy(self, kin: Kinematics) -> float:
-        """Stored energy int W dX (J)."""
-        lam, mu = self.material.lame
-        E = green_lagrange(kin.F)
-        tr = np.trace(E, axis1=-2, axis2=-1)
-        W = 0.5 * lam * tr**2 + mu * np.einsum("mqij,mqij->mq", E, E)
-        return float((W * self.dx).sum())
 
-    def tangent(self, kin: Kinematics | None = None):
-        """Consistent tangent (N/m) as scipy CSR; ``kin=None`` gives the linear stiffness."""
-        import scipy.sparse as sp
+def __getattr__(name):  # PEP 562: the assembler moved to reference_fem.assembler
+    if name in ("ElasticityAssembler", "Kinematics"):
+        from reference_fem import assembler
 
-        lam, mu = self.material.lame
-        M, Q, N, _ = self.dphi.shape
-        n3 = 3 * N
-        w = self.dx[:, :, None, None]
-        gg = np.matmul(self.dphi, self.dphi.transpose(0, 1, 3, 2))  # (M, Q, N, N)
-        if kin is None:
-            A = np.broadcast_to(self.dphi, (M, Q, N, 3))  # F = I
-            B = np.broadcast_to(np.eye(3), (M, Q, 3, 3))
-            gSg = None
-        else:
-            A = np.matmul(self.dphi, kin.F.transpose(0, 1, 3, 2))  # (M, Q, N, 3): F grad phi_a
-            B = np.matmul(kin.F, kin.F.transpose(0, 1, 3, 2))
-            gSg = np.matmul(np.matmul(self.dphi, kin.S), self.dphi.transpose(0, 1, 3, 2))
-        Am = A.reshape(M, Q, n3)
-        AA = np.matmul((Am * self.dx[:, :, None]).transpose(0, 2, 1), Am).reshape(M, N, 3, N, 3)
-        Ke = (lam + 0.0) * AA + mu * AA.transpose(0, 1, 4, 3, 2)
-        Bgg = np.matmul(
-            (B * w).reshape(M, Q, 9).transpose(0, 2, 1), gg.reshape(M, Q, N * N)
-        ).reshape(M, 3, 3, N, N)
-        Ke += mu * Bgg.transpose(0, 3, 1, 4, 2)
-        if gSg is not None:
-            geo = (gSg * w).sum(axis=1)  # (M, N, N)
-            idx = np.arange(3)
-            Ke[:, :, idx, :, idx] += geo[None]
-        data = np.bincount(self._scatter, weights=Ke.reshape(-1), minlength=self._nnz)
-        return sp.csr_matrix((data, self._indices, self._indptr), shape=(self.n_dofs, self.n_dofs))
+        return getattr(assembler, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,4 +1,9 @@
-"""FEMResult: the load path of a linear or SVK reference solve (docs/CONTRACT.md)."""
+"""FEMResult: the load path of a linear or hyperelastic reference solve (docs/CONTRACT.md).
+
+Besides the contact curve and the surface displacements, a result keeps the full solution
+(every DOF of every recorded state) and its solid, so that :meth:`FEMResult.displacement_at`
+evaluates the displacement at any point of the body (docs/FEM.md §1: ``basis.interpolator``).
+"""
 
 from __future__ import annotations
 
@@ -28,7 +33,7 @@ class FEMResult:
     wall_time : float
         Total wall time of the solve (s), assembly included.
     model : str
-        ``"fem_linear"`` or ``"fem_svk"``.
+        ``"fem_linear"``, ``"fem_svk"``, ``"fem_neo_hookean"`` (``"fem_<law>"``).
     load_factors : (n_steps + 1,)
         Load factor of each recorded state, 0 .. 1.
     contact_reaction, support_reaction : (n_steps + 1, 3)
@@ -40,6 +45,10 @@ class FEMResult:
         Element order, number of DOFs, number of tetrahedra.
     info : dict
         Solver details (solver used, cut-backs, minimum det F, limit-point flag).
+    solution : (n_steps + 1, n_dofs) or None
+        The full DOF vector of every recorded state (m; interleaved, DOF 3 i + k), or None.
+    solid : SolidMesh or None
+        The solid the solution lives on (needed by :meth:`displacement_at`).
     """
 
     force: np.ndarray
@@ -56,6 +65,8 @@ class FEMResult:
     n_dofs: int
     n_tets: int
     info: dict = field(default_factory=dict)
+    solution: np.ndarray | None = field(default=None, repr=False, compare=False)
+    solid: object = field(default=None, repr=False, compare=False)
 
     @property
     def final_surface_displacement(self) -> np.ndarray:
@@ -66,6 +77,27 @@ class FEMResult:
     def contact_stiffness(self) -> float:
         """Secant stiffness of the first load step, force / displacement (N/m)."""
         return float(self.force[1] / self.displacement[1])
+
+
+    def displacement_at(self, points, step: int = -1) -> np.ndarray:
+        """Displacement ``(k, 3)`` (m) at points ``(k, 3)`` of the undeformed body, state ``step``.
+
+        Evaluates the P1/P2 field (``skfem`` basis interpolator); ParameterError when the
+        result has no stored solution or a point lies outside the mesh.
+        """
+        from reference_fem.errors import ParameterError
+        from reference_fem.loads import vector_basis
+
+        if self.solution is None or self.solid is None:
+            raise ParameterError("this FEMResult keeps no full solution (solution/solid unset)")
+        X = np.asarray(points, dtype=np.float64)
+        if X.ndim != 2 or X.shape[1] != 3:
+            raise ParameterError(f"points must have shape (k, 3), got {X.shape}")
+        basis = vector_basis(self.solid, self.order)
+        try:
+            return np.asarray(basis.interpolator(self.solution[step])(X.T)).T
+        except ValueError as exc:  # skfem: "Point is outside of the mesh."
+            raise ParameterError(f"displacement_at: a point is outside the solid ({exc})") from exc
 
 
 def readout(solid, basis, bc, u: np.ndarray, f_int: np.ndarray, load_factor: float) -> dict:

@@ -22,9 +22,16 @@ import numpy as np
 import skfem
 
 from reference_fem.errors import MeshError, ParameterError
-from reference_fem.quality import check_positive_volumes
+from reference_fem.quality import check_positive_volumes, signed_volumes
 
-__all__ = ["SolidMesh", "to_skfem", "radial_solid", "extruded_plate", "solid_from_file"]
+__all__ = [
+    "SolidMesh",
+    "to_skfem",
+    "radial_solid",
+    "extruded_plate",
+    "solid_from_file",
+    "solid_from_arrays",
+]
 
 
 def to_skfem(points: np.ndarray, tets: np.ndarray) -> skfem.MeshTet:
@@ -58,7 +65,7 @@ class SolidMesh:
         For layered meshes, the FEM nodes on the line below each surface node (column 0 is
         the surface node itself). :meth:`support_fem_nodes` clamps whole columns of a plate.
     kind : str
-        ``"radial"``, ``"plate"`` or ``"file"``.
+        ``"radial"``, ``"plate"``, ``"tetgen"``, ``"file"`` or ``"arrays"``.
     """
 
     mesh: skfem.MeshTet
@@ -224,34 +231,57 @@ def extruded_plate(surface_mesh, thickness: float, n_layers: int = 2) -> SolidMe
 
 
 def solid_from_file(path) -> SolidMesh:
-    """Read a tetrahedral mesh through meshio; its boundary becomes the SurfaceMesh.
-
-    The surface nodes are the boundary nodes in increasing FEM index; boundary triangles are
-    oriented outward (against the opposite vertex of their tetrahedron).
-    """
+    """Read a tetrahedral mesh through meshio; its boundary becomes the SurfaceMesh
+    (:func:`solid_from_arrays`)."""
     import meshio
-
-    from heatsim.geometry.mesh import SurfaceMesh
 
     m = meshio.read(path)
     blocks = [c.data for c in m.cells if c.type == "tetra"]
     if not blocks:
         raise MeshError(f"{path}: no 'tetra' cells (found {[c.type for c in m.cells]})")
-    tets = np.concatenate(blocks).astype(np.int64)
     points = np.asarray(m.points, dtype=np.float64)
     if points.shape[1] == 2:
         raise MeshError(f"{path}: points are 2-D, a tetrahedral mesh needs 3-D points")
-    used = np.unique(tets)
-    remap = np.full(len(points), -1, dtype=np.int64)
-    remap[used] = np.arange(len(used))
-    points, tets = points[used], remap[tets]
-    vol = np.einsum(
-        "ij,ij->i",
-        points[tets[:, 1]] - points[tets[:, 0]],
-        np.cross(points[tets[:, 2]] - points[tets[:, 0]], points[tets[:, 3]] - points[tets[:, 0]]),
-    )
-    tets[vol < 0] = tets[vol < 0][:, [1, 0, 2, 3]]  # file convention; zero volume still fails
+    return solid_from_arrays(points, np.concatenate(blocks), kind="file")
+
+
+def solid_from_arrays(points, tets, surface=None, kind: str = "arrays") -> SolidMesh:
+    """A SolidMesh from points ``(n, 3)`` (m) and tetrahedra ``(m, 4)`` held in memory.
+
+    Unused points are dropped; tetrahedra of negative orientation are flipped (zero volume
+    still fails, MeshError naming the element). Without ``surface`` the boundary becomes the
+    SurfaceMesh: its nodes are the boundary nodes in increasing FEM index, its triangles are
+    oriented outward (against the opposite vertex of their tetrahedron). With ``surface``
+    (a SurfaceMesh whose nodes are FEM nodes ``0 .. n_surface-1``, as the layered and tetgen
+    meshes build them), that is checked and kept.
+    """
+    from heatsim.geometry.mesh import SurfaceMesh
+
+    points = np.asarray(points, dtype=np.float64)
+    tets = np.asarray(tets, dtype=np.int64)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise MeshError(f"points must have shape (n, 3), got {points.shape}")
+    if tets.ndim != 2 or tets.shape[1] != 4:
+        raise MeshError(f"tets must have shape (m, 4), got {tets.shape}")
+    if tets.size and (tets.min() < 0 or tets.max() >= len(points)):
+        bad = int(np.flatnonzero((tets < 0).any(1) | (tets >= len(points)).any(1))[0])
+        raise MeshError(f"tetrahedron {bad} has a vertex index out of range: {tets[bad].tolist()}")
+    if surface is None:
+        used = np.unique(tets)
+        remap = np.full(len(points), -1, dtype=np.int64)
+        remap[used] = np.arange(len(used))
+        points, tets = points[used], remap[tets]
+    tets = tets.copy()
+    neg = signed_volumes(points, tets) < 0
+    tets[neg] = tets[neg][:, [1, 0, 2, 3]]  # orientation convention; zero volume still fails
     mesh = to_skfem(points, tets)
+    if surface is not None:
+        n = len(surface.points)
+        if not np.array_equal(np.sort(mesh.boundary_nodes()), np.arange(n)):
+            raise MeshError(f"the boundary nodes of the solid are not the surface nodes 0..{n - 1}")
+        if not np.array_equal(points[:n], np.asarray(surface.points)):
+            raise MeshError("FEM nodes 0..n_surface-1 do not sit at the surface points")
+        return SolidMesh(mesh, np.arange(n, dtype=np.int64), surface, None, kind)
     bf = mesh.boundary_facets()
     tri = mesh.facets[:, bf].T.astype(np.int64)
     opp = mesh.t[:, mesh.f2t[0, bf]].T
@@ -263,8 +293,8 @@ def solid_from_file(path) -> SolidMesh:
     bnodes = np.unique(tri)
     local = np.full(len(p), -1, dtype=np.int64)
     local[bnodes] = np.arange(len(bnodes))
-    surface = SurfaceMesh(p[bnodes].copy(), local[tri])
-    return SolidMesh(mesh, bnodes.astype(np.int64), surface, None, "file")
+    surf = SurfaceMesh(p[bnodes].copy(), local[tri])
+    return SolidMesh(mesh, bnodes.astype(np.int64), surf, None, kind)
 
 
 def _opposite_mask(tet_nodes: np.ndarray, tri: np.ndarray) -> np.ndarray:
