@@ -1,7 +1,7 @@
-"""Supports, contact patches and loads on a vector P1/P2 space (FEM_NOTES §1, §4).
+"""Supports, contact patches and loads on a vector P1/P2 space (docs/FEM.md §1, §4).
 
 A contact is a patch of surface triangles, never a single node by default: a point load on
-a 3-D solid is singular (FEM_NOTES §4, Johnson 1985 ch. 3). Force control puts a uniform dead
+a 3-D solid is singular (docs/FEM.md §4, Johnson 1985 ch. 3). Force control puts a uniform dead
 traction F / A_patch on the patch triangles (total force F); displacement control prescribes
 the displacement of the patch nodes (the full vector, or only its component along the load
 direction). :class:`PointLoad` puts F on the contact node and warns (PointLoadWarning).
@@ -20,6 +20,16 @@ import skfem
 from skfem.helpers import dot
 
 from reference_fem.errors import MeshError, ParameterError, PointLoadWarning
+from reference_fem.supports import (
+    DISTRIBUTED_LOADS,
+    BodyForce,
+    Pressure,
+    Support,
+    SurfaceTraction,
+    check_one_id,
+    check_surface_ids,
+    distributed_load_vector,
+)
 
 __all__ = [
     "ContactPatch",
@@ -33,6 +43,10 @@ __all__ = [
     "surface_facets",
     "traction_vector",
     "vector_basis",
+    "Support",
+    "SurfaceTraction",
+    "Pressure",
+    "BodyForce",
 ]
 
 
@@ -78,9 +92,7 @@ def contact_patch(surface, node: int, radius: float | None = None) -> ContactPat
     """
     X = np.asarray(surface.points, dtype=np.float64)
     faces = np.asarray(surface.faces, dtype=np.int64)
-    node = int(node)
-    if not 0 <= node < len(X):
-        raise ParameterError(f"contact node must be in [0, {len(X)}), got {node}")
+    node = check_one_id("contact", node, len(X))
     if radius is None:
         radius = float(np.sqrt(np.asarray(surface.control_areas())[node] / np.pi))
     if not (np.isfinite(radius) and radius >= 0):
@@ -193,11 +205,12 @@ class BoundaryConditions:
     ----------
     dofs : (k,) int64, sorted unique
     values : (k,) float64, prescribed displacement (m) at full load
-    f_ext : (n_dofs,) float64, dead external force (N) at full load
+    f_ext : (n_dofs,) float64, dead external force (N) at full load (all loads)
     support_dofs, contact_dofs : int64 arrays (subsets of ``dofs`` or free DOFs)
-    contact_node_dofs : (3,) DOFs of the contact node
+    contact_node_dofs : (3,) DOFs of the contact node (empty without a contact)
     direction : (3,) unit load direction
     control : "force" or "displacement"
+    f_contact : (n_dofs,) or None, the contact load's part of ``f_ext`` (None: all of it)
     """
 
     dofs: np.ndarray
@@ -208,59 +221,98 @@ class BoundaryConditions:
     contact_node_dofs: np.ndarray
     direction: np.ndarray
     control: str
+    f_contact: np.ndarray | None = None
+
+
+_CONTACT_LOADS = (ForceLoad, DisplacementLoad, PointLoad)
+
+
+def _split_loads(load):
+    loads = list(load) if isinstance(load, (list, tuple)) else [load]
+    contact = [x for x in loads if isinstance(x, _CONTACT_LOADS)]
+    other = [x for x in loads if isinstance(x, DISTRIBUTED_LOADS)]
+    bad = [x for x in loads if not isinstance(x, _CONTACT_LOADS + DISTRIBUTED_LOADS)]
+    if bad:
+        raise ParameterError(
+            "load must be ForceLoad, DisplacementLoad, PointLoad, SurfaceTraction, Pressure or "
+            f"BodyForce (or a list of them), got {bad[0]!r}"
+        )
+    if len(contact) > 1:
+        raise ParameterError(f"at most one contact load (ForceLoad, DisplacementLoad, "
+                             f"PointLoad) per solve, got {len(contact)}")
+    if not contact and not other:
+        raise ParameterError("load: no load given")
+    return (contact[0] if contact else None), other
+
+
+def _support_dofs(solid, basis, supports):
+    """(dofs, values) of the supports: surface ids (clamped) or Support objects."""
+    n_surface = len(solid.surface_to_fem)
+    if isinstance(supports, Support):
+        supports = [supports]
+    if isinstance(supports, (list, tuple)) and supports and all(
+            isinstance(x, Support) for x in supports):
+        dofs, values = [], []
+        for k, sup in enumerate(supports):
+            ids = check_surface_ids(f"supports[{k}]", sup.nodes, n_surface)
+            nd = node_set_dofs(basis, solid.support_fem_nodes(ids))  # (3, m)
+            for c in sup.components:
+                dofs.append(nd[c])
+                values.append(np.full(nd.shape[1], sup.displacement[c]))
+        dofs, values = np.concatenate(dofs), np.concatenate(values)
+        order = np.argsort(dofs, kind="stable")
+        dofs, values = dofs[order], values[order]
+        dup = np.flatnonzero(np.diff(dofs) == 0)
+        if dup.size and np.any(values[dup] != values[dup + 1]):
+            j = dup[np.flatnonzero(values[dup] != values[dup + 1])[0]]
+            raise ParameterError(f"supports: DOF {int(dofs[j])} is prescribed twice with "
+                                 f"different displacements")
+        keep = np.r_[True, np.diff(dofs) != 0]
+        return dofs[keep], values[keep], None
+    ids = check_surface_ids("supports", supports, n_surface)
+    sup = node_set_dofs(basis, solid.support_fem_nodes(ids)).ravel()
+    return sup, np.zeros(sup.size), ids
 
 
 def boundary_conditions(solid, basis, supports, contact, load) -> BoundaryConditions:
-    """Supports (u = 0 on the support surface nodes), contact patch and load on ``basis``.
+    """Supports, contact patch and loads on ``basis`` (all at full load).
 
-    ``contact`` is a ContactPatch, a surface node id (default patch) or an array of surface
-    node ids (the patch; the contact node is the one nearest the patch centroid).
+    ``supports``: surface node ids (clamped, u = 0), a :class:`Support` or a list of them
+    (per-component, non-zero prescribed displacements). ``contact``: a ContactPatch, a
+    surface node id (default patch), an array of surface node ids (the patch; the contact
+    node is the one nearest the patch centroid), or None when no contact load is given.
+    ``load``: one load or a list of loads: at most one contact load (ForceLoad,
+    DisplacementLoad, PointLoad) plus any SurfaceTraction, Pressure and BodyForce. Node ids
+    are checked (ParameterError naming the id).
     """
-    supports = _check_supports(supports, len(solid.surface_to_fem))
-    patch = _as_patch(solid.surface, contact)
-    if np.isin(patch.node, supports):
-        raise ParameterError(f"contact: node {patch.node} is a support (u = 0 there)")
-    sup = node_set_dofs(basis, solid.support_fem_nodes(supports)).ravel()
-    cnode = int(solid.surface_to_fem[patch.node])
-    cdofs = node_set_dofs(basis, solid.surface_to_fem[patch.nodes])  # (3, k)
+    sup, sup_values, clamped = _support_dofs(solid, basis, supports)
+    main, extra = _split_loads(load)
     f_ext = np.zeros(basis.N)
-    if isinstance(load, ForceLoad):
-        vec = np.asarray(load.force, dtype=np.float64)
-        if patch.faces.size == 0 or patch.area <= 0:
-            raise ParameterError("the contact patch has no loaded faces")
-        facets = surface_facets(solid, patch.faces)
-        f_ext = traction_vector(basis, facets, vec / patch.area)
-        dofs, values, control = sup, np.zeros(sup.size), "force"
-    elif isinstance(load, PointLoad):
-        warnings.warn(
-            f"nodal point load on FEM node {cnode}: singular in 3-D, the loaded node's "
-            "displacement grows without bound under refinement (FEM_NOTES §4)",
-            PointLoadWarning,
-            stacklevel=2,
-        )
-        vec = np.asarray(load.force, dtype=np.float64)
-        f_ext[basis.nodal_dofs[:, cnode]] = vec
-        dofs, values, control = sup, np.zeros(sup.size), "force"
-    elif isinstance(load, DisplacementLoad):
-        vec = np.asarray(load.displacement, dtype=np.float64)
-        if load.components == "full":
-            pd, pv = cdofs.ravel(), np.repeat(vec, cdofs.shape[1])
-        else:
-            axis = int(np.argmax(np.abs(vec)))
-            if np.count_nonzero(vec) != 1:
-                raise ParameterError(
-                    "DisplacementLoad(components='direction') needs an axis-aligned "
-                    f"displacement, got {tuple(vec)}"
-                )
-            pd, pv = cdofs[axis], np.full(cdofs.shape[1], vec[axis])
-        overlap = np.intersect1d(pd, sup)
-        if overlap.size:
-            raise ParameterError(f"contact patch DOF {int(overlap[0])} is also a support DOF")
-        dofs = np.concatenate([sup, pd])
-        values = np.concatenate([np.zeros(sup.size), pv])
-        control = "displacement"
+    f_contact = None
+    if main is None:
+        if contact is not None:
+            _as_patch(solid.surface, contact)  # still validated
+        dofs, values, control = sup, sup_values, "force"
+        cnode_dofs = np.zeros(0, dtype=np.int64)
+        cdofs = np.zeros((3, 0), dtype=np.int64)
+        vec = None
     else:
-        raise ParameterError(f"load must be ForceLoad, DisplacementLoad or PointLoad, got {load!r}")
+        if contact is None:
+            raise ParameterError(f"contact: None, but {type(main).__name__} needs a contact patch")
+        patch = _as_patch(solid.surface, contact)
+        if clamped is not None and np.isin(patch.node, clamped):
+            raise ParameterError(f"contact: node {patch.node} is a support (u = 0 there)")
+        cnode = int(solid.surface_to_fem[patch.node])
+        cnode_dofs = basis.nodal_dofs[:, cnode].astype(np.int64)
+        cdofs = node_set_dofs(basis, solid.surface_to_fem[patch.nodes])  # (3, k)
+        dofs, values, control, vec, f_contact = _contact_load(solid, basis, patch, cnode, cdofs,
+                                                              main, sup, sup_values)
+        f_ext += f_contact
+    for x in extra:
+        f_ext = f_ext + distributed_load_vector(solid, basis, x)
+    if vec is None:  # no contact load: the direction of the resultant dead load
+        tot = _resultant(f_ext)
+        vec = tot if np.any(tot) else np.array([0.0, 0.0, -1.0])
     order = np.argsort(dofs)
     dofs, values = dofs[order], values[order]
     if np.unique(dofs).size != dofs.size:
@@ -271,31 +323,64 @@ def boundary_conditions(solid, basis, supports, contact, load) -> BoundaryCondit
         f_ext=f_ext,
         support_dofs=np.unique(sup),
         contact_dofs=np.unique(cdofs.ravel()),
-        contact_node_dofs=basis.nodal_dofs[:, cnode].astype(np.int64),
+        contact_node_dofs=cnode_dofs,
         direction=vec / np.linalg.norm(vec),
         control=control,
+        f_contact=f_contact if extra else None,
     )
 
 
-def _check_supports(supports, n_surface: int) -> np.ndarray:
-    """Support surface node ids as a sorted unique int64 array; ParameterError if empty or
-    out of range (a solid without supports is singular under a force load)."""
-    ids = np.unique(np.asarray(supports, dtype=np.int64).ravel())
-    if ids.size == 0:
-        raise ParameterError("supports: empty (the solid needs fixed surface nodes)")
-    bad = ids[(ids < 0) | (ids >= n_surface)]
-    if bad.size:
-        raise ParameterError(f"supports: node {int(bad[0])} out of range [0, {n_surface})")
-    return ids
+def _resultant(f):
+    return np.bincount(np.arange(f.size) % 3, weights=f, minlength=3)
+
+
+def _contact_load(solid, basis, patch, cnode, cdofs, load, sup, sup_values):
+    """(dofs, values, control, direction, f_contact) of the contact load."""
+    f = np.zeros(basis.N)
+    if isinstance(load, ForceLoad):
+        vec = np.asarray(load.force, dtype=np.float64)
+        if patch.faces.size == 0 or patch.area <= 0:
+            raise ParameterError("the contact patch has no loaded faces")
+        facets = surface_facets(solid, patch.faces)
+        f = traction_vector(basis, facets, vec / patch.area)
+        return sup, sup_values, "force", vec, f
+    if isinstance(load, PointLoad):
+        warnings.warn(
+            f"nodal point load on FEM node {cnode}: singular in 3-D, the loaded node's "
+            "displacement grows without bound under refinement (docs/FEM.md §4)",
+            PointLoadWarning,
+            stacklevel=4,
+        )
+        vec = np.asarray(load.force, dtype=np.float64)
+        f[basis.nodal_dofs[:, cnode]] = vec
+        return sup, sup_values, "force", vec, f
+    vec = np.asarray(load.displacement, dtype=np.float64)
+    if load.components == "full":
+        pd, pv = cdofs.ravel(), np.repeat(vec, cdofs.shape[1])
+    else:
+        axis = int(np.argmax(np.abs(vec)))
+        if np.count_nonzero(vec) != 1:
+            raise ParameterError(
+                "DisplacementLoad(components='direction') needs an axis-aligned "
+                f"displacement, got {tuple(vec)}"
+            )
+        pd, pv = cdofs[axis], np.full(cdofs.shape[1], vec[axis])
+    overlap = np.intersect1d(pd, sup)
+    if overlap.size:
+        raise ParameterError(f"contact patch DOF {int(overlap[0])} is also a support DOF")
+    return (np.concatenate([sup, pd]), np.concatenate([sup_values, pv]), "displacement", vec,
+            f)
 
 
 def _as_patch(surface, contact) -> ContactPatch:
     if isinstance(contact, ContactPatch):
+        n = len(surface.points)
+        check_surface_ids("contact", np.r_[contact.node, contact.nodes], n)
         return contact
     arr = np.asarray(contact)
     if arr.ndim == 0:
-        return contact_patch(surface, int(arr))
-    nodes = np.unique(arr.astype(np.int64))
+        return contact_patch(surface, check_one_id("contact", contact, len(surface.points)))
+    nodes = check_surface_ids("contact", arr, len(surface.points))
     X = np.asarray(surface.points)
     faces = np.asarray(surface.faces, dtype=np.int64)
     inset = np.zeros(len(X), dtype=bool)
@@ -306,3 +391,4 @@ def _as_patch(surface, contact) -> ContactPatch:
     area = float(0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum())
     radius = float(np.linalg.norm(X[nodes] - X[node], axis=1).max())
     return ContactPatch(node, nodes, loaded, area, radius)
+

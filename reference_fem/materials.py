@@ -158,9 +158,10 @@ def _increasing_root(f, lo: float, hi: float) -> float:
     """Root of an increasing scalar function on (lo, hi), bracket widened upward if needed."""
     from scipy.optimize import brentq
 
-    while f(hi) < 0:
-        lo, hi = hi, 2.0 * hi
-    return float(brentq(f, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=500))
+    with np.errstate(divide="ignore"):
+        while f(hi) < 0:
+            lo, hi = hi, 2.0 * hi
+        return float(brentq(f, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=500))
 
 
 def neo_hookean_hydrostatic_stretch(pressure: float, material: Material) -> float:

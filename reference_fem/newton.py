@@ -84,8 +84,8 @@ class NewtonOptions:
     contraction: float = 0.1
     line_search: str = "energy"
     armijo: float = 1e-4
-    max_step_iterations: int = 150
-    max_step_seconds: float | None = 120.0
+    max_step_iterations: int = 60
+    max_step_seconds: float | None = 30.0
     watchdog: int = 5
 
     def __post_init__(self):
@@ -195,7 +195,8 @@ def newton_path(assembler, bc, load_factors, basis, options: NewtonOptions = New
     ``seconds``, ``cutbacks`` (halvings in the step), ``substeps``, ``stiffness``,
     ``min_detF``, ``residual``, ``stretch`` (min, max principal stretch); and
     ``initial_stiffness``, ``history``, ``factorisations``. Raises SolverError naming the
-    load step when it cannot go on (cut-backs, or the step's budget, exhausted).
+    load step when it cannot go on (cut-backs, or the step's budget, exhausted); its
+    ``partial`` attribute holds this dict for the steps converged before.
     """
     n = assembler.n_dofs
     free = np.ones(n, dtype=bool)
@@ -236,8 +237,13 @@ def newton_path(assembler, bc, load_factors, basis, options: NewtonOptions = New
                 reason = info.get("reason", "no convergence")
                 if spent and spent not in reason:
                     info["reason"] = f"{reason}; {spent}"
-                raise SolverError(_failure_message(label, step, s_new, s_done, info, history,
+                err = SolverError(_failure_message(label, step, s_new, s_done, info, history,
                                                    bc.control, assembler, u))
+                out["initial_stiffness"] = history[0][1] if history else None
+                out["history"] = history
+                out["factorisations"] = cache["factorisations"]
+                err.partial = out  # the converged steps before the failure
+                raise err
         kin = assembler.kinematics(u)
         out["u"].append(u.copy())
         out["f_int"].append(assembler.internal_force(kin))

@@ -1,4 +1,4 @@
-"""Tetrahedron quality: signed volumes, dihedral angles, aspect ratios (FEM_NOTES §3).
+"""Tetrahedron quality: signed volumes, dihedral angles, aspect ratios (docs/FEM.md §3).
 
 ``check_positive_volumes`` is the guard every constructor passes through: an inverted or
 zero-volume tetrahedron is a MeshError naming the element, its vertices and its volume.
@@ -78,15 +78,22 @@ def aspect_ratios(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
 
 
 def quality_report(solid) -> dict:
-    """Quality of a SolidMesh: counts, min/max dihedral angle (deg), min volume, aspect ratio.
+    """Quality of a SolidMesh: counts, min/max dihedral angle (deg), min volume, aspect ratio,
+    and the node valence (docs/FEM.md §3).
 
-    Raises MeshError naming the element when any tetrahedron is inverted or flat.
+    Keys: n_nodes, n_tets, min_dihedral_deg, max_dihedral_deg, min_volume (m^3),
+    total_volume (m^3), max_aspect_ratio, median_aspect_ratio, worst_element (largest aspect
+    ratio), n_dihedral_below_5deg (tets with an angle < 5 deg), p01_min_dihedral_deg (1st
+    percentile of the per-tet smallest angle), max_tets_per_node and node_max_tets (the
+    radial solid's core puts every core tet on its centre node). Raises MeshError naming the
+    element when any tetrahedron is inverted or flat.
     """
     points, tets = solid.points, solid.tets
     check_positive_volumes(points, tets)
     vol = signed_volumes(points, tets)
     dih = dihedral_angles(points, tets)
     ar = aspect_ratios(points, tets)
+    valence = np.bincount(tets.ravel(), minlength=len(points))
     return {
         "n_nodes": int(points.shape[0]),
         "n_tets": int(tets.shape[0]),
@@ -97,4 +104,8 @@ def quality_report(solid) -> dict:
         "max_aspect_ratio": float(ar.max()),
         "median_aspect_ratio": float(np.median(ar)),
         "worst_element": int(np.argmax(ar)),
+        "n_dihedral_below_5deg": int((dih.min(axis=1) < 5.0).sum()),
+        "p01_min_dihedral_deg": float(np.percentile(dih.min(axis=1), 1)),
+        "max_tets_per_node": int(valence.max()),
+        "node_max_tets": int(np.argmax(valence)),
     }

@@ -113,11 +113,13 @@ def readout(solid, basis, bc, u: np.ndarray, f_int: np.ndarray, load_factor: flo
     if bc.control == "displacement":
         force = float(contact_reaction @ d)
     else:
-        force = float(load_factor * (_total(bc.f_ext) @ d))
+        f_c = bc.f_ext if getattr(bc, "f_contact", None) is None else bc.f_contact
+        force = float(load_factor * (_total(f_c) @ d))
     U = u[basis.nodal_dofs].T  # (n_vertices, 3)
+    cd = bc.contact_node_dofs
     return {
         "force": force,
-        "displacement": float(u[bc.contact_node_dofs] @ d),
+        "displacement": float(u[cd] @ d) if cd.size else float("nan"),
         "surface": U[solid.surface_to_fem],
         "contact_reaction": contact_reaction,
         "support_reaction": support_reaction,
