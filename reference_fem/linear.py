@@ -138,6 +138,7 @@ def solve_linear(
     u, info = solve_constrained(K, bc.f_ext, bc.dofs, bc.values, solver, basis)
     r = readout(solid, basis, bc, u, K @ u, 1.0)
     s = np.linspace(0.0, 1.0, int(n_steps) + 1)
+    info["support_reactions"] = s[:, None, None] * r["support_reactions"][None]
     wall = time.perf_counter() - t0
     return FEMResult(
         force=s * r["force"],

@@ -211,6 +211,8 @@ class BoundaryConditions:
     direction : (3,) unit load direction
     control : "force" or "displacement"
     f_contact : (n_dofs,) or None, the contact load's part of ``f_ext`` (None: all of it)
+    support_groups : tuple of int64 arrays, the DOFs of each :class:`Support` given (their
+        reactions are read out one by one: ``FEMResult.info["support_reactions"]``)
     """
 
     dofs: np.ndarray
@@ -222,12 +224,15 @@ class BoundaryConditions:
     direction: np.ndarray
     control: str
     f_contact: np.ndarray | None = None
+    support_groups: tuple = ()
 
 
 _CONTACT_LOADS = (ForceLoad, DisplacementLoad, PointLoad)
 
 
 def _split_loads(load):
+    if load is None:
+        return None, []
     loads = list(load) if isinstance(load, (list, tuple)) else [load]
     contact = [x for x in loads if isinstance(x, _CONTACT_LOADS)]
     other = [x for x in loads if isinstance(x, DISTRIBUTED_LOADS)]
@@ -240,8 +245,6 @@ def _split_loads(load):
     if len(contact) > 1:
         raise ParameterError(f"at most one contact load (ForceLoad, DisplacementLoad, "
                              f"PointLoad) per solve, got {len(contact)}")
-    if not contact and not other:
-        raise ParameterError("load: no load given")
     return (contact[0] if contact else None), other
 
 
@@ -252,13 +255,14 @@ def _support_dofs(solid, basis, supports):
         supports = [supports]
     if isinstance(supports, (list, tuple)) and supports and all(
             isinstance(x, Support) for x in supports):
-        dofs, values = [], []
+        dofs, values, groups = [], [], []
         for k, sup in enumerate(supports):
             ids = check_surface_ids(f"supports[{k}]", sup.nodes, n_surface)
             nd = node_set_dofs(basis, solid.support_fem_nodes(ids))  # (3, m)
             for c in sup.components:
                 dofs.append(nd[c])
                 values.append(np.full(nd.shape[1], sup.displacement[c]))
+            groups.append(np.unique(nd[list(sup.components)].ravel()))
         dofs, values = np.concatenate(dofs), np.concatenate(values)
         order = np.argsort(dofs, kind="stable")
         dofs, values = dofs[order], values[order]
@@ -268,10 +272,10 @@ def _support_dofs(solid, basis, supports):
             raise ParameterError(f"supports: DOF {int(dofs[j])} is prescribed twice with "
                                  f"different displacements")
         keep = np.r_[True, np.diff(dofs) != 0]
-        return dofs[keep], values[keep], None
+        return dofs[keep], values[keep], None, tuple(groups)
     ids = check_surface_ids("supports", supports, n_surface)
     sup = node_set_dofs(basis, solid.support_fem_nodes(ids)).ravel()
-    return sup, np.zeros(sup.size), ids
+    return sup, np.zeros(sup.size), ids, ()
 
 
 def boundary_conditions(solid, basis, supports, contact, load) -> BoundaryConditions:
@@ -282,11 +286,14 @@ def boundary_conditions(solid, basis, supports, contact, load) -> BoundaryCondit
     surface node id (default patch), an array of surface node ids (the patch; the contact
     node is the one nearest the patch centroid), or None when no contact load is given.
     ``load``: one load or a list of loads: at most one contact load (ForceLoad,
-    DisplacementLoad, PointLoad) plus any SurfaceTraction, Pressure and BodyForce. Node ids
-    are checked (ParameterError naming the id).
+    DisplacementLoad, PointLoad) plus any SurfaceTraction, Pressure and BodyForce; or None
+    when supports prescribe a displacement. Node ids are checked (ParameterError naming the
+    id).
     """
-    sup, sup_values, clamped = _support_dofs(solid, basis, supports)
+    sup, sup_values, clamped, groups = _support_dofs(solid, basis, supports)
     main, extra = _split_loads(load)
+    if main is None and not extra and not np.any(sup_values):
+        raise ParameterError("load: no load given (and no support prescribes a displacement)")
     f_ext = np.zeros(basis.N)
     f_contact = None
     if main is None:
@@ -310,8 +317,12 @@ def boundary_conditions(solid, basis, supports, contact, load) -> BoundaryCondit
         f_ext += f_contact
     for x in extra:
         f_ext = f_ext + distributed_load_vector(solid, basis, x)
-    if vec is None:  # no contact load: the direction of the resultant dead load
+    if vec is None:  # no contact load: the resultant dead load, or the largest support motion
         tot = _resultant(f_ext)
+        if not np.any(tot) and np.any(sup_values):
+            tot = np.zeros(3)
+            k = int(np.argmax(np.abs(sup_values)))
+            tot[sup[k] % 3] = sup_values[k]
         vec = tot if np.any(tot) else np.array([0.0, 0.0, -1.0])
     order = np.argsort(dofs)
     dofs, values = dofs[order], values[order]
@@ -326,7 +337,8 @@ def boundary_conditions(solid, basis, supports, contact, load) -> BoundaryCondit
         contact_node_dofs=cnode_dofs,
         direction=vec / np.linalg.norm(vec),
         control=control,
-        f_contact=f_contact if extra else None,
+        f_contact=f_contact if extra else (np.zeros(basis.N) if main is None else None),
+        support_groups=groups,
     )
 
 

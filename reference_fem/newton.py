@@ -293,7 +293,7 @@ def _failure_message(label, step, s, s_done, info, history, control, assembler, 
     ratio = history[-1][1] / history[0][1] if history else 1.0
     lo, hi = principal_stretch_range(assembler, u)
     limit_stretch = 1.0 / np.sqrt(3.0)
-    if ratio < 0.1 or s >= s_lim - 1e-3 * s_lim:
+    if ratio < 0.1 or (np.isfinite(s_lim) and s_lim < 1.05 * s):
         msg += (
             f"; limit point near load factor {s_lim:.4g}: the load-path stiffness fell to "
             f"{ratio:.3g} of its initial value"

@@ -83,6 +83,7 @@ def path_result(solid, basis, bc, path, s, model, order, options, wall) -> FEMRe
         "limit_point": int(soft[0]) + 1 if soft.size else None,
         "solver": options.solver,
         "factorisations": path["factorisations"],
+        "support_reactions": np.stack([r["support_reactions"] for r in reads]),
     }
     return FEMResult(
         force=np.array([r["force"] for r in reads]),

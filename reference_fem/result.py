@@ -103,10 +103,12 @@ class FEMResult:
 def readout(solid, basis, bc, u: np.ndarray, f_int: np.ndarray, load_factor: float) -> dict:
     """Contact force and displacement, surface displacement and reactions of one state.
 
-    ``f_int`` is the internal force vector (N) at ``u``; on constrained DOFs it is the reaction
-    the constraint exerts on the body. Vector DOFs are interleaved (DOF ``3 i + k``).
+    ``f_int`` is the internal force vector (N) at ``u``; on constrained DOFs, less the dead
+    load applied there, it is the reaction the constraint exerts on the body. Vector DOFs are interleaved (DOF ``3 i + k``).
     """
     d = bc.direction
+    f_int = f_int.copy()  # on constrained DOFs the reaction is f_int minus the dead load there
+    f_int[bc.dofs] -= load_factor * bc.f_ext[bc.dofs]
     comp_c = bc.contact_dofs % 3
     contact_reaction = np.bincount(comp_c, weights=f_int[bc.contact_dofs], minlength=3)
     support_reaction = np.bincount(bc.support_dofs % 3, weights=f_int[bc.support_dofs], minlength=3)
@@ -117,7 +119,10 @@ def readout(solid, basis, bc, u: np.ndarray, f_int: np.ndarray, load_factor: flo
         force = float(load_factor * (_total(f_c) @ d))
     U = u[basis.nodal_dofs].T  # (n_vertices, 3)
     cd = bc.contact_node_dofs
+    groups = getattr(bc, "support_groups", ())
+    per_support = np.array([np.bincount(g % 3, weights=f_int[g], minlength=3) for g in groups])
     return {
+        "support_reactions": per_support.reshape(len(groups), 3),
         "force": force,
         "displacement": float(u[cd] @ d) if cd.size else float("nan"),
         "surface": U[solid.surface_to_fem],
