@@ -43,6 +43,12 @@ def _quiet_stdout():
             yield
     finally:
         sys.stdout.flush()
+        try:  # flush the C stdio buffer while it still points at /dev/null
+            import ctypes
+
+            ctypes.CDLL(None).fflush(None)
+        except (OSError, AttributeError):  # pragma: no cover - no libc symbol table
+            pass
         os.dup2(saved, fd)
         os.close(saved)
 
