@@ -12,6 +12,7 @@ displacements are in the SurfaceMesh's node order (and ``displacement_at`` any p
 and the studies.
 """
 
+from reference_fem.assembler import ElasticityAssembler
 from reference_fem.convergence import REFERENCE, reference_solid
 from reference_fem.errors import PointLoadWarning, SolverError
 from reference_fem.laws import (
@@ -35,7 +36,6 @@ from reference_fem.loads import (
     contact_patch,
     vector_basis,
 )
-from reference_fem.assembler import ElasticityAssembler
 from reference_fem.materials import (
     Material,
     neo_hookean_hydrostatic_stretch,

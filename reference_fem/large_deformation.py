@@ -25,7 +25,10 @@ from reference_fem.newton import NewtonOptions
 from reference_fem.punch import cushion_punch
 from reference_fem.quality import quality_report
 
-__all__ = ["STUDY_CONFIGS", "indentation_study", "study_surface"]
+#: Newton options of the study: fine meshes need more wall time per load step
+STUDY_OPTIONS = NewtonOptions(max_step_seconds=600.0)
+
+__all__ = ["STUDY_OPTIONS", "STUDY_CONFIGS", "indentation_study", "study_surface"]
 
 #: the study of docs/FEM.md (coarse to fine; the last row is the comparison base)
 STUDY_CONFIGS = (
@@ -51,7 +54,7 @@ def study_surface(level: int):
 def indentation_study(configs=STUDY_CONFIGS, fraction: float = 0.3, n_steps: int = 12,
                       fractions=(0.05, 0.10, 0.20, 0.30), material_model="neo_hookean",
                       mode: str = "frictionless", material=None,
-                      options: NewtonOptions = NewtonOptions(max_step_seconds=600.0),
+                      options: NewtonOptions = STUDY_OPTIONS,
                       log=None) -> pd.DataFrame:
     """Punch force and surface field per discretisation (module docstring).
 

@@ -1,4 +1,4 @@
-"""Constitutive laws of the FEM references: linear, St Venant-Kirchhoff, neo-Hookean (docs/FEM.md §2).
+"""Constitutive laws of the FEM references: linear, SVK, neo-Hookean (docs/FEM.md §2).
 
 A law is an object with the first Piola-Kirchhoff stress ``first_pk(F)`` (Pa), the stored
 energy density ``energy_density(F)`` (J/m^3) and the tangent moduli dP/dF; the vectorised

@@ -43,7 +43,7 @@ __all__ = [
     "neo_hookean_hydrostatic_stretch",
     "neo_hookean_uniaxial_lateral_stretch",
     "neo_hookean_uniaxial_stress",
-    "ElasticityAssembler",
+    "ElasticityAssembler",  # noqa: F822  (PEP 562, from reference_fem.assembler)
 ]
 
 

@@ -44,7 +44,13 @@ from reference_fem import linesearch as ls
 from reference_fem.errors import ParameterError, SolverError
 from reference_fem.linear import AUTO_DIRECT_MAX_DOFS, CG_RTOL, direct_factor, rigid_body_modes
 
-__all__ = ["NewtonOptions", "newton_path", "limit_load_factor", "principal_stretch_range"]
+__all__ = [
+    "NewtonOptions",
+    "DEFAULT_OPTIONS",
+    "newton_path",
+    "limit_load_factor",
+    "principal_stretch_range",
+]
 
 
 @dataclass(frozen=True)
@@ -121,6 +127,10 @@ class NewtonOptions:
             )
 
 
+#: the default options (frozen, so one shared instance is safe as a default argument)
+DEFAULT_OPTIONS = NewtonOptions()
+
+
 class _Linear:
     """Solves the condensed tangent system; a factorisation is used for the load-path stiffness."""
 
@@ -188,7 +198,7 @@ class _Budget:
         return None
 
 
-def newton_path(assembler, bc, load_factors, basis, options: NewtonOptions = NewtonOptions()):
+def newton_path(assembler, bc, load_factors, basis, options: NewtonOptions = DEFAULT_OPTIONS):
     """Follow the load path through ``load_factors`` (increasing, starting above 0).
 
     Returns a dict of per-step lists: ``u`` (states), ``f_int``, ``iterations``,

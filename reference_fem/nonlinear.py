@@ -18,7 +18,7 @@ from reference_fem.assembler import ElasticityAssembler
 from reference_fem.errors import ParameterError
 from reference_fem.laws import get_law
 from reference_fem.loads import boundary_conditions, vector_basis
-from reference_fem.newton import NewtonOptions, newton_path
+from reference_fem.newton import DEFAULT_OPTIONS, NewtonOptions, newton_path
 from reference_fem.result import FEMResult, readout
 
 __all__ = ["solve_nonlinear", "solve_neo_hookean", "path_result"]
@@ -32,7 +32,7 @@ def solve_nonlinear(
     load,
     order: int = 1,
     n_steps: int = 20,
-    options: NewtonOptions = NewtonOptions(),
+    options: NewtonOptions = DEFAULT_OPTIONS,
     material_model="svk",
     load_factors=None,
 ) -> FEMResult:
@@ -106,7 +106,7 @@ def path_result(solid, basis, bc, path, s, model, order, options, wall) -> FEMRe
 
 
 def solve_neo_hookean(solid, material, supports, contact, load, order: int = 1,
-                      n_steps: int = 20, options: NewtonOptions = NewtonOptions(),
+                      n_steps: int = 20, options: NewtonOptions = DEFAULT_OPTIONS,
                       load_factors=None) -> FEMResult:
     """Compressible neo-Hookean reference solve (model ``"fem_neo_hookean"``); see
     :func:`solve_nonlinear`."""

@@ -23,7 +23,7 @@ import numpy as np
 
 from reference_fem.errors import ParameterError, SolverError
 from reference_fem.loads import DisplacementLoad, boundary_conditions, vector_basis
-from reference_fem.newton import NewtonOptions, newton_path
+from reference_fem.newton import DEFAULT_OPTIONS, NewtonOptions, newton_path
 from reference_fem.nonlinear import path_result
 
 __all__ = ["PUNCH_MODES", "punch_curve", "cushion_punch", "force_peak"]
@@ -41,7 +41,7 @@ def force_peak(force: np.ndarray) -> int | None:
 
 def punch_curve(solid, material, supports, patch, depth: float, mode: str = "frictionless",
                 material_model="neo_hookean", order: int = 2, n_steps: int = 30,
-                options: NewtonOptions = NewtonOptions(), partial: bool = False):
+                options: NewtonOptions = DEFAULT_OPTIONS, partial: bool = False):
     """Force against indentation of a rigid punch pushed ``depth`` (m, > 0) along -z.
 
     ``mode``: ``"frictionless"`` or ``"bonded"`` (module docstring); ``n_steps`` equal
@@ -84,7 +84,7 @@ def punch_curve(solid, material, supports, patch, depth: float, mode: str = "fri
 
 def cushion_punch(fraction: float = 0.3, mode: str = "frictionless",
                   material_model="neo_hookean", order: int = 2, n_steps: int = 30,
-                  solid=None, material=None, options: NewtonOptions = NewtonOptions(),
+                  solid=None, material=None, options: NewtonOptions = DEFAULT_OPTIONS,
                   partial: bool = False, radius: float | None = None):
     """The validation cushion indented to ``fraction`` of its height (module docstring).
 

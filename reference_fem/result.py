@@ -44,7 +44,9 @@ class FEMResult:
     order, n_dofs, n_tets : int
         Element order, number of DOFs, number of tetrahedra.
     info : dict
-        Solver details (solver used, cut-backs, minimum det F, limit-point flag).
+        Solver details (solver used, cut-backs, minimum det F, limit-point flag) and
+        ``support_reactions`` ``(n_steps + 1, n_supports, 3)``: the reaction of each
+        :class:`reference_fem.supports.Support` given (empty for plain support ids).
     solution : (n_steps + 1, n_dofs) or None
         The full DOF vector of every recorded state (m; interleaved, DOF 3 i + k), or None.
     solid : SolidMesh or None
@@ -104,7 +106,8 @@ def readout(solid, basis, bc, u: np.ndarray, f_int: np.ndarray, load_factor: flo
     """Contact force and displacement, surface displacement and reactions of one state.
 
     ``f_int`` is the internal force vector (N) at ``u``; on constrained DOFs, less the dead
-    load applied there, it is the reaction the constraint exerts on the body. Vector DOFs are interleaved (DOF ``3 i + k``).
+    load applied there, it is the reaction the constraint exerts on the body. Vector DOFs
+    are interleaved (DOF ``3 i + k``).
     """
     d = bc.direction
     f_int = f_int.copy()  # on constrained DOFs the reaction is f_int minus the dead load there

@@ -8,6 +8,7 @@ Newton machinery (``NewtonOptions``, ``newton_path``, ``limit_load_factor``) liv
 from __future__ import annotations
 
 from reference_fem.newton import (  # noqa: F401  (re-exported)
+    DEFAULT_OPTIONS,
     NewtonOptions,
     _Linear,
     _path_stiffness,
@@ -28,7 +29,7 @@ def solve_svk(
     load,
     order: int = 1,
     n_steps: int = 20,
-    options: NewtonOptions = NewtonOptions(),
+    options: NewtonOptions = DEFAULT_OPTIONS,
 ) -> FEMResult:
     """St Venant-Kirchhoff reference solve along ``n_steps`` equal load steps (model
     ``"fem_svk"``).

@@ -149,7 +149,9 @@ def test_full_solution_and_evaluation_anywhere(cushion):
     assert_allclose(r.displacement_at(s.points, step=1), r.surface_displacement[1], atol=1e-15)
     inner = 0.5 * s.points[:5]  # inside the star-shaped body
     u = r.displacement_at(inner)
-    assert u.shape == (5, 3) and np.isfinite(u).all() and np.abs(u).max() > 0
+    assert u.shape == (5, 3)
+    assert np.isfinite(u).all()
+    assert np.abs(u).max() > 0
     with pytest.raises(ParameterError, match="outside the solid"):
         r.displacement_at([[1.0, 1.0, 1.0]])
 

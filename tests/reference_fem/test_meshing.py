@@ -69,7 +69,8 @@ def test_quality_report_compares_the_meshers(surface, tet):
     assert qr["node_max_tets"] == radial.mesh.nvertices - 1
     assert qt["max_tets_per_node"] < 100
     for q in (qr, qt):
-        assert 0 < q["min_dihedral_deg"] < 90 and q["n_dihedral_below_5deg"] >= 0
+        assert 0 < q["min_dihedral_deg"] < 90
+        assert q["n_dihedral_below_5deg"] >= 0
 
 
 def test_affine_field_on_the_tetgen_solid(tet):

@@ -128,7 +128,8 @@ def test_energy_slope_with_a_dirichlet_increment_is_minus_du_K_du(cushion):
     du[~free] = bc.values - u[~free]
     du[free] = lin.solve(-R[free] - lin.K_fd @ du[~free])
     d = ls.direction(start, du, R, np.zeros(basis.N), free, lin, True)
-    assert d.dirichlet and d.energy_ok
+    assert d.dirichlet
+    assert d.energy_ok
     assert_allclose(d.slope, -du @ (K @ du), rtol=1e-8)
     # and the merit's derivative at 0 is that slope (finite differences of phi)
     h = 1e-6

@@ -48,7 +48,8 @@ def test_neo_hookean_punch_to_30_percent_p1(coarse):
         assert r.model == "fem_neo_hookean"
         assert_allclose(r.displacement[-1], 0.3 * H, rtol=1e-12)
         assert np.all(np.diff(r.force) > 0)  # no force peak: neo-Hookean keeps stiffening
-        assert r.info["force_peak"] is None and r.info["stopped"] is None
+        assert r.info["force_peak"] is None
+        assert r.info["stopped"] is None
         assert_allclose(r.contact_reaction[-1] + r.support_reaction[-1], 0.0,
                         atol=1e-7 * r.force[-1])
         assert min(r.info["min_detF"]) > 0
