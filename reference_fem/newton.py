@@ -73,7 +73,8 @@ class NewtonOptions:
         (a step must lower |R_free|: the rule before issue 12, kept for comparison)
     armijo : sufficient-decrease constant c of the energy line search
     max_step_iterations : budget of Newton iterations of one load step (all its sub-steps)
-    max_step_seconds : budget of wall time of one load step (s); None = no limit
+    max_step_seconds : budget of wall time of one load step (s); None (default) = no limit,
+        so that whether a solve converges does not depend on the machine's load
     watchdog : full Newton steps allowed without sufficient decrease before the search
         returns to the last point that had it (0 = a monotone search;
         :mod:`reference_fem.linesearch`)
@@ -90,8 +91,8 @@ class NewtonOptions:
     contraction: float = 0.1
     line_search: str = "energy"
     armijo: float = 1e-4
-    max_step_iterations: int = 60
-    max_step_seconds: float | None = 30.0
+    max_step_iterations: int = 40
+    max_step_seconds: float | None = None
     watchdog: int = 5
 
     def __post_init__(self):
@@ -188,6 +189,7 @@ class _Budget:
         self.options, self.step, self.s = options, step, s
         self.t0 = time.perf_counter()
         self.iterations = 0
+        self.last_reason = None  # why the last attempt of this step failed
 
     def spent(self):
         o = self.options
@@ -347,7 +349,7 @@ def _newton_step(assembler, bc, free, u0, s, basis, options, guess, cache, budge
     for _ in range(options.max_iterations):
         spent = budget.spent()
         if spent:
-            info["reason"] = spent
+            info["reason"] = f"{budget.last_reason}; {spent}" if budget.last_reason else spent
             return False, u0, info
         budget.iterations += 1
         if ckpt is not None and relaxed >= options.watchdog:  # back to the checkpoint
@@ -386,7 +388,7 @@ def _newton_step(assembler, bc, free, u0, s, basis, options, guess, cache, budge
                 refresh = True
                 continue
             cache["lin"] = None
-            info["reason"] = t
+            info["reason"] = budget.last_reason = t
             return False, u0, info
         if ckpt is not None and ls.passes_checkpoint(ckpt, t, f_ext, free, options.armijo):
             ckpt, relaxed = None, 0
@@ -404,5 +406,5 @@ def _newton_step(assembler, bc, free, u0, s, basis, options, guess, cache, budge
         slow = norm0 > 0 and cur.norm > options.contraction * norm0
         refresh = options.tangent == "newton" or slow
     cache["lin"] = None
-    info["reason"] = f"no convergence in {options.max_iterations} iterations"
+    info["reason"] = budget.last_reason = f"no convergence in {options.max_iterations} iterations"
     return False, u0, info

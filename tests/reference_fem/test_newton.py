@@ -72,7 +72,7 @@ def test_failing_solve_ends_within_seconds_naming_the_step(cantilever):
     opts = NewtonOptions(line_search="residual", max_cutbacks=40)
     t0 = time.perf_counter()
     with pytest.raises(SolverError, match=r"load step 1 \(load factor [0-9.]+\).*iteration "
-                                          r"budget of 60 Newton iterations exhausted"):
+                                          r"budget of 40 Newton iterations exhausted"):
         solve_nonlinear(solid, Material(E_BEAM, 0.0), clamp, tip, ForceLoad((0, 0, -P_TIP)),
                         order=2, n_steps=1, options=opts)
     assert time.perf_counter() - t0 < 20.0
