@@ -6,7 +6,8 @@ supports (``Support`` for components and prescribed displacements) and a contact
 surface node ids, and solve with ``solve_linear``, ``solve_svk``, ``solve_neo_hookean`` or
 ``solve_nonlinear(material_model=...)``; each returns a ``FEMResult`` whose surface
 displacements are in the SurfaceMesh's node order (and ``displacement_at`` any point).
-``punch_curve`` is the rigid-punch indentation under displacement control. ``reference_solid`` and
+``punch_curve`` is the rigid-punch indentation under displacement control;
+``reference_fem.large_deformation.indentation_study`` the mesh study at 30 % compression. ``reference_solid`` and
 ``REFERENCE`` give the discretisation chosen by the convergence study (docs/FEM_REFERENCE.md);
 ``reference_fem.bench.run_fem_bench`` and ``reference_fem.convergence`` hold the benchmark
 and the studies.
@@ -51,6 +52,7 @@ from reference_fem.materials import (
 from reference_fem.meshing import MESHERS, build_solid, tetgen_solid
 from reference_fem.newton import NewtonOptions, limit_load_factor, newton_path
 from reference_fem.nonlinear import solve_neo_hookean, solve_nonlinear
+from reference_fem.punch import PUNCH_MODES, cushion_punch, punch_curve
 from reference_fem.quality import quality_report
 from reference_fem.result import FEMResult
 from reference_fem.solid import (
@@ -116,6 +118,9 @@ __all__ = [
     "solve_svk",
     "solve_nonlinear",
     "solve_neo_hookean",
+    "punch_curve",
+    "cushion_punch",
+    "PUNCH_MODES",
     "FEMResult",
     "REFERENCE",
     "reference_solid",

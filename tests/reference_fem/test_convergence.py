@@ -51,3 +51,18 @@ def test_superquadric_contact_stiffness_regression():
     df = superquadric_study(configs=[(0, 2, 1)])
     assert_allclose(df["contact_stiffness"].iloc[0], 117.72834921888301, rtol=1e-6)
     assert_allclose(df["rms_surface_displacement"].iloc[0], 0.00011506934011665002, rtol=1e-6)
+
+
+def test_indentation_study_small():
+    """The 30 % study's table on two cheap P1 rows at 5 % (columns, relative differences)."""
+    from reference_fem.large_deformation import indentation_study
+
+    df = indentation_study(configs=[("tetgen", 0, 1, {}), ("radial", 0, 1, {"n_layers": 2})],
+                           fraction=0.05, n_steps=1, fractions=(0.05,))
+    assert list(df["mesher"]) == ["tetgen", "radial"]
+    assert (df["force_5"] > 0).all()
+    assert df["force_5_rel_to_finest"].iloc[-1] == 0.0
+    assert df["rms_u_rel_to_finest"].iloc[-1] == 0.0
+    assert 0 < df["rms_u_rel_to_finest"].iloc[0] < 0.5
+    assert df["max_tets_per_node"].iloc[1] == 800  # the radial core
+    assert (df["stopped"] == "").all()
