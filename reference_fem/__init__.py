@@ -7,7 +7,7 @@ surface node ids, and solve with ``solve_linear``, ``solve_svk``, ``solve_neo_ho
 ``solve_nonlinear(material_model=...)``; each returns a ``FEMResult`` whose surface
 displacements are in the SurfaceMesh's node order (and ``displacement_at`` any point).
 ``punch_curve`` is the rigid-punch indentation under displacement control;
-``reference_fem.large_deformation.indentation_study`` the mesh study at 30 % compression. ``reference_solid`` and
+``large_deformation.indentation_study`` the mesh study at 30 % compression. ``reference_solid`` and
 ``REFERENCE`` give the discretisation chosen by the convergence study (docs/FEM_REFERENCE.md);
 ``reference_fem.bench.run_fem_bench`` and ``reference_fem.convergence`` hold the benchmark
 and the studies.
