@@ -25,18 +25,21 @@ from reference_fem.newton import NewtonOptions
 from reference_fem.punch import cushion_punch
 from reference_fem.quality import quality_report
 
-#: Newton options of the study: fine meshes need more wall time per load step
-STUDY_OPTIONS = NewtonOptions(max_step_seconds=600.0)
+#: Newton options of the study: 2.5 % steps on fine meshes may need more iterations
+STUDY_OPTIONS = NewtonOptions(max_step_iterations=80)
 
 __all__ = ["STUDY_OPTIONS", "STUDY_CONFIGS", "indentation_study", "study_surface"]
 
-#: the study of docs/FEM.md (coarse to fine; the last row is the comparison base)
+#: the study of docs/FEM.md (coarse to fine; the last row is the comparison base). TetGen
+#: meshes of the same DOF count factorise 2.4x denser than the layered ones (35.7k DOFs:
+#: nnz(L+U) 7.1e7 against 3.0e7, 104 s against 18 s per SuperLU factorisation), so the
+#: refined TetGen rows were left out of the affordable study.
 STUDY_CONFIGS = (
     ("tetgen", 0, 2, {}),
     ("radial", 0, 2, {"n_layers": 3, "grading": 2.0}),
     ("radial", 0, 2, {"n_layers": 4, "grading": 2.0}),
-    ("tetgen", 0, 2, {"max_volume": 1e-7}),
-    ("tetgen", 1, 2, {}),
+    ("radial", 0, 2, {"n_layers": 5, "grading": 2.0}),
+    ("radial", 1, 2, {"n_layers": 2, "grading": 2.0}),
 )
 
 
