@@ -28,7 +28,22 @@ from reference_fem.quality import quality_report
 #: Newton options of the study: 2.5 % steps on fine meshes may need more iterations
 STUDY_OPTIONS = NewtonOptions(max_step_iterations=80)
 
-__all__ = ["STUDY_OPTIONS", "STUDY_CONFIGS", "indentation_study", "study_surface"]
+__all__ = ["STUDY_OPTIONS", "STUDY_CONFIGS", "LARGE_DEFORMATION_REFERENCE",
+           "large_deformation_solid", "indentation_study", "study_surface"]
+
+#: The large-deformation reference chosen by the study (docs/FEM.md §3): the HCA net itself,
+#: 3 radial layers graded x2, P2, 12 equal steps to 30 % (25,239 DOFs). Its punch force is
+#: within about 3 % of the other affordable meshes up to 10 % indentation, 6 % at 15 %,
+#: 10 % at 20 % and 15-20 % at 30 % (the band of 2.19-2.87 N spanned by the study's meshes);
+#: thinner top layers (5 layers graded x2) invert an element at the patch edge near 16 %.
+LARGE_DEFORMATION_REFERENCE = {"mesher": "radial", "n_layers": 3, "grading": 2.0, "order": 2,
+                               "n_steps": 12}
+
+
+def large_deformation_solid(surface_mesh):
+    """The solid of :data:`LARGE_DEFORMATION_REFERENCE` on a star-shaped net."""
+    opts = {k: LARGE_DEFORMATION_REFERENCE[k] for k in ("n_layers", "grading")}
+    return build_solid(surface_mesh, LARGE_DEFORMATION_REFERENCE["mesher"], **opts)
 
 #: the study of docs/FEM.md (coarse to fine; the last row is the comparison base). TetGen
 #: meshes of the same DOF count factorise 2.4x denser than the layered ones (35.7k DOFs:
