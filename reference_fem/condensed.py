@@ -41,12 +41,12 @@ from reference_fem.linear import direct_factor, linear_stiffness
 from reference_fem.loads import (
     ContactPatch,
     ForceLoad,
-    _as_patch,
-    _check_supports,
+    as_patch,
     boundary_conditions,
     node_set_dofs,
     vector_basis,
 )
+from reference_fem.supports import check_surface_ids
 
 __all__ = ["MODEL_NAME", "CondensedStats", "CondensedPatch", "CondensedLinear"]
 
@@ -165,7 +165,7 @@ class CondensedLinear:
         self.solid = solid
         self.order = int(order)
         self.basis = vector_basis(solid, self.order)
-        self.supports = _check_supports(supports, len(solid.surface_to_fem))
+        self.supports = check_surface_ids("supports", supports, len(solid.surface_to_fem))
         self.K = linear_stiffness(self.basis, material)
         n = self.basis.N
         sup = node_set_dofs(self.basis, solid.support_fem_nodes(self.supports)).ravel()
@@ -240,7 +240,7 @@ class CondensedLinear:
         patch node ids, as :func:`reference_fem.loads.boundary_conditions`. ``point_load=True``
         makes force control a nodal force at the contact node (PointLoadWarning: singular).
         """
-        patch = _as_patch(self.solid.surface, contact)
+        patch = as_patch(self.solid.surface, contact)
         key = (patch.node, patch.nodes.tobytes(), patch.faces.tobytes(), bool(point_load))
         if key in self._patches:
             self._active = self._patches[key]
