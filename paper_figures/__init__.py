@@ -1,9 +1,10 @@
 """Paper figures redrawn from ``results/`` only (STYLE.md points 10, 11).
 
-Each figure module (``fig3``, ``fig4``, ``fig5``, ``profiles``, ``error_maps``, ``heatmap``)
-has ``FIGURES`` (name -> caption) and ``draw(results_dir, out_dir) -> list[Path]``, which
-raises :class:`MissingResults` naming every result file it needs and cannot find. Each is
-also a script: ``python -m paper_figures.fig5 --results results --out paper_figures/out``.
+Each figure module (``fig3``, ``fig4``, ``fig5``, ``profiles``, ``error_maps``,
+``heatmap``, ``pareto``, ``large_deformation``) has ``FIGURES`` (name -> caption) and
+``draw(results_dir, out_dir) -> list[Path]``, which raises :class:`MissingResults` naming
+every result file it needs and cannot find. Each is also a script:
+``python -m paper_figures.fig5 --results results --out paper_figures/out``.
 
 :func:`draw_all` draws every figure it can and collects what is missing for the others;
 :func:`figure_index` lists the drawn figures with captions for results/REPORT.md.
@@ -42,10 +43,11 @@ __all__ = [
 
 #: the figures drawn from the sweeps' result sets, in drawing (and report) order
 CORE_MODULES = ("fig3", "fig4", "fig5", "profiles", "error_maps", "heatmap")
-#: every figure module of this package, in drawing (and report) order: the core figures and
-#: the speed-against-error figure (from ``results/pareto/summary.csv``). A module listed here
-#: that cannot be imported is an error naming it, never a missing figure.
-MODULES = CORE_MODULES + ("pareto",)
+#: every figure module of this package, in drawing (and report) order: the core figures, the
+#: speed-against-error figure (from ``results/pareto/summary.csv``) and the large-deformation
+#: figure (``results/large_deformation/``). A module listed here that cannot be imported is
+#: an error naming it, never a missing figure.
+MODULES = CORE_MODULES + ("pareto", "large_deformation")
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "out"
 

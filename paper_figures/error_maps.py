@@ -19,7 +19,7 @@ from paper_figures import style
 from paper_figures.io import Needs
 from paper_figures.profiles import FEM_KEYS, _closure_of, closure_fields, load_direction
 
-__all__ = ["FIGURES", "relative_error", "draw"]
+__all__ = ["FIGURES", "relative_error", "colour_scale", "draw"]
 
 NAME = "error_maps"
 VIEW = (25, -60)
@@ -42,6 +42,26 @@ def relative_error(u_model: np.ndarray, u_ref: np.ndarray, contact: int) -> np.n
     return 100.0 * err / scale if scale > 0 else np.full(len(err), np.nan)
 
 
+#: a 99th-percentile error above this many times the median gets a logarithmic scale
+LOG_SCALE_RATIO = 20.0
+
+
+def colour_scale(values) -> tuple[mcolors.Normalize, bool]:
+    """(the one colour scale of every panel, whether it is logarithmic). Linear from 0 to the
+    99th percentile; logarithmic (from the 1st percentile, at least 1/1000 of the top) when
+    the top is more than :data:`LOG_SCALE_RATIO` x the median, so that one closure's large
+    error (L's drift, docs/MODEL.md §4 L) does not wash out the others."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    top = float(np.percentile(v, 99)) if v.size else 1.0
+    top = top if top > 0 else 1.0
+    med = float(np.median(v)) if v.size else 0.0
+    if med > 0 and top > LOG_SCALE_RATIO * med:
+        lo = max(float(np.percentile(v, 1)), top / 1000.0)
+        return mcolors.LogNorm(lo, top, clip=True), True
+    return mcolors.Normalize(0.0, top, clip=True), False
+
+
 def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
     needs = Needs(NAME, results_dir)
     rs, data = closure_fields(needs)
@@ -55,7 +75,7 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
             errs[(j, m)] = relative_error(u, fem[m], f["contact"])
     allv = np.concatenate([style.face_values(data[j][1]["faces"], e)
                            for (j, _), e in errs.items()])
-    norm = mcolors.Normalize(0.0, float(np.nanpercentile(allv, 99)) or 1.0, clip=True)
+    norm, log = colour_scale(allv)
     factor = min(style.magnification(f["rest_points"], f["points"]) for _, f in data)
 
     n = len(data)
@@ -86,11 +106,14 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
         fig.text(0.12 / fig.get_figwidth(), y, style.MODEL_STYLE[m]["label"], rotation=90,
                  va="center", ha="center", fontsize=8)
     cb = fig.colorbar(sm, cax=fig.add_subplot(grid[:, n]))
-    cb.set_label("|u_HCA - u_FEM| / FEM contact displacement (%)", fontsize=7)
+    cb.set_label("|u_HCA - u_FEM| / FEM contact displacement (%)"
+                 + (", log scale" if log else ""), fontsize=7)
     note = "HCA surface drawn deformed" + (f", displacements x {factor:g}" if factor != 1
                                            else "")
     fig.suptitle(f"Displacement error against FEM\n({note})", fontsize=7.5, y=0.99)
     prov = needs.provenance(displacement_factor=factor, fem_models=models,
+                            colour_scale="log" if log else "linear",
+                            colour_range=[float(norm.vmin), float(norm.vmax)],
                             closures=[_closure_of(r) for r, _ in data])
     return style.save(fig, out_dir, NAME, prov, FIGURES[NAME])
 

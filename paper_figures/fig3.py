@@ -4,9 +4,12 @@ undeformed, in several views under a compressive force, and under a tensile forc
 Reads ``results/fig3/`` (or ``results/fig3_compressive/`` and ``results/fig3_tensile/``,
 or any set whose scene name starts with ``fig3``): one ok run of ``geometry.shape =
 superquadric`` per ``load.direction`` (compressive, tensile), and its
-``fields/<run_id>.npz`` (rest_points, points, faces, temperature, contact). The surface
-is coloured by the final temperature (mean of each face's nodes), on one colour scale
-shared by all deformed panels.
+``fields/<run_id>.npz`` (rest_points, points, faces, temperature, contact, and the FEM
+reference's surface displacement at the same load, ``fem_<kind>_displacement``, of the
+first kind in :data:`FEM_FIELDS` present). Panels (a)-(g) are the paper's: the surface
+coloured by the final temperature (mean of each face's nodes), on one colour scale shared by
+all deformed panels. Panels (h)-(k) put the FEM surface beside the HCA surface at the same
+load, each coloured by |u| on one colour scale and drawn with one displacement factor.
 """
 
 from __future__ import annotations
@@ -17,7 +20,8 @@ from matplotlib import colors as mcolors
 from paper_figures import style
 from paper_figures.io import Needs, scene_value
 
-__all__ = ["FIGURES", "draw", "COMPRESSIVE_VIEWS", "TENSILE_VIEWS"]
+__all__ = ["FIGURES", "draw", "COMPRESSIVE_VIEWS", "TENSILE_VIEWS", "FEM_FIELDS",
+           "COMPARE_VIEW", "fem_field"]
 
 NAME = "fig3"
 VERB = {"compressive": "compressed", "tensile": "stretched"}
@@ -29,7 +33,23 @@ FIGURES = {NAME: (
     "Fig. 3 redrawn: deformation of the isotropic superquadric (HCA model). (a) Undeformed; "
     "(b)-(e) four views under a compressive force at the top node; (f), (g) two views under "
     "a tensile force. Surfaces coloured by the temperature (heat-analogy potential); the "
-    "arrow is the applied force.")}
+    "arrow is the applied force. (h)-(k): the HCA surface beside the FEM reference's "
+    "surface at the same load (neo-Hookean, P2), compressed and stretched, coloured by the "
+    "displacement magnitude |u| on one scale.")}
+#: the FEM fields drawn beside the HCA surface, in order of preference
+FEM_FIELDS = ("fem_neo_hookean_displacement", "fem_svk_displacement",
+              "fem_linear_displacement")
+#: (elev, azim) of the HCA-FEM comparison panels
+COMPARE_VIEW = (20, -60)
+
+
+def fem_field(fields: dict) -> tuple[str, object]:
+    """(key, array) of the first FEM displacement of :data:`FEM_FIELDS` in a fields file;
+    ("", None) when it has none."""
+    for key in FEM_FIELDS:
+        if key in fields:
+            return key, fields[key]
+    return "", None
 
 
 def draw(results_dir="results", out_dir="paper_figures/out") -> list:
@@ -44,6 +64,10 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
         f = needs.fields(rs, row, keys)
         if f is not None:  # grid nets have no pole nodes: close the pole rings for drawing
             data[direction] = (row, dict(f, faces=style.cap_holes(f["faces"])))
+            if fem_field(f)[1] is None:
+                needs.missing.append(f"{rs.field_path(str(row['run_id']))}: no FEM "
+                                     f"displacement ({' or '.join(FEM_FIELDS)}; the fig3 "
+                                     "sweep asks for references.models)")
     needs.check()
 
     rest = data["compressive"][1]["rest_points"]
@@ -55,9 +79,9 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
     size_cm = float(np.max(np.ptp(rest, axis=0))) / style.CM
     arrow = 0.18 * size_cm
 
-    fig = style.figure(style.TWO_COLUMN, 3.9)
-    grid = fig.add_gridspec(2, 5, width_ratios=[1, 1, 1, 1, 0.07], wspace=0.02, hspace=0.12,
-                            left=0.01, right=0.93, top=0.93, bottom=0.02)
+    fig = style.figure(style.TWO_COLUMN, 5.7)
+    grid = fig.add_gridspec(3, 5, width_ratios=[1, 1, 1, 1, 0.07], wspace=0.02, hspace=0.16,
+                            left=0.01, right=0.93, top=0.95, bottom=0.02)
     ax = fig.add_subplot(grid[0, 0], projection="3d")
     style.draw_surface(ax, rest / style.CM, faces, None, view=COMPRESSIVE_VIEWS[0],
                        title="(a) undeformed\n")
@@ -90,12 +114,51 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
     if factor != 1:
         note.append(f"displacements drawn x {factor:g}")
     ax.text(0.0, 0.5, "\n".join(note), fontsize=7, va="center", transform=ax.transAxes)
-    cax = fig.add_subplot(grid[:, 4])
+    cax = fig.add_subplot(grid[:2, 4])
     cb = fig.colorbar(sm, cax=cax)
     cb.set_label("temperature T (SI units, N/m)")
+    fem_key, compare = _compare_row(fig, grid, data, arrow)
     prov = needs.provenance(displacement_factor=factor,
-                            views={"compressive": COMPRESSIVE_VIEWS, "tensile": TENSILE_VIEWS})
+                            views={"compressive": COMPRESSIVE_VIEWS, "tensile": TENSILE_VIEWS},
+                            fem_field=fem_key, compare=compare)
     return style.save(fig, out_dir, NAME, prov, FIGURES[NAME])
+
+
+def _compare_row(fig, grid, data, arrow) -> tuple[str, dict]:
+    """Panels (h)-(k): HCA and FEM surfaces at the same load, |u| on one scale."""
+    surfaces = []
+    for direction in ("compressive", "tensile"):
+        _, f = data[direction]
+        key, u_fem = fem_field(f)
+        u_hca = f["points"] - f["rest_points"]
+        surfaces += [(direction, "HCA", u_hca), (direction, _fem_label(key), u_fem)]
+    mags = [np.linalg.norm(u, axis=1) for _, _, u in surfaces]
+    norm = mcolors.Normalize(0.0, max(float(np.max(m)) for m in mags) / style.CM)
+    rest = data["compressive"][1]["rest_points"]
+    factor = min(style.magnification(rest, rest + u) for _, _, u in surfaces)
+    sm, compare = None, {}
+    for c, letter, (direction, who, u), mag in zip(range(4), "hijk", surfaces, mags,
+                                                   strict=True):
+        _, f = data[direction]
+        P = style.displayed(f["rest_points"], f["rest_points"] + u, factor)
+        ax = fig.add_subplot(grid[2, c], projection="3d")
+        umax = float(np.max(mag)) / style.CM
+        sm = style.draw_surface(ax, P, f["faces"], mag / style.CM, cmap=style.DISPLACEMENT_CMAP,
+                                norm=norm, view=COMPARE_VIEW,
+                                title=f"({letter}) {who}, {VERB[direction]}\n"
+                                f"max |u| {umax:.3g} cm")
+        style.mark_contact(ax, P[f["contact"]], -1 if direction == "compressive" else 1,
+                           arrow)
+        compare[f"{letter}"] = {"direction": direction, "model": who, "max_u_cm": umax}
+    cb = fig.colorbar(sm, cax=fig.add_subplot(grid[2, 4]))
+    cb.set_label("|u| (cm)" + (f", drawn x {factor:g}" if factor != 1 else ""))
+    return surfaces[1][1], compare
+
+
+def _fem_label(key: str) -> str:
+    return {"fem_neo_hookean_displacement": "FEM neo-Hookean",
+            "fem_svk_displacement": "FEM SVK",
+            "fem_linear_displacement": "FEM linear"}.get(key, "FEM")
 
 
 if __name__ == "__main__":

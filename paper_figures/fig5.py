@@ -4,7 +4,10 @@ the quasi-static and FEM curves of the same scene (docs/MODEL.md §3 F6).
 Reads ``results/fig5/`` (runs.csv, curves.csv): the ``hca`` curve of each ramp run, one per
 damping value of the paper (1, 2, 4, 5, 6, 7, 9, 10 in the scene's units); the quasi-static
 ``hca`` curve (a run flagged ``quasi_static``, or with a load rate far below the ramp runs',
-or in ``results/fig5_quasistatic/``); and the ``fem_linear`` / ``fem_svk`` curves.
+or in ``results/fig5_quasistatic/``); and the FEM curves of the same run on the P2 reference
+(docs/FEM.md §4): ``fem_linear`` and ``fem_neo_hookean`` (required) and ``fem_svk`` (drawn
+when present: a path that stopped at SVK's limit point, ``status.fem_svk = failed``, ends
+with a cross there).
 """
 
 from __future__ import annotations
@@ -26,7 +29,12 @@ FIGURES = {NAME: (
     "model under a constant-rate force ramp for damping 1, 2, 4, 5, 6, 7, 9, 10 (right to "
     "left, as in the paper). (b) The same scene loaded quasi-statically, beside the linear "
     "and St Venant-Kirchhoff FEM references; the ramp curves of the smallest and largest "
-    "damping are repeated in grey. docs/MODEL.md §3 F6: the damping spread is a transient lag.")}
+    "damping are repeated in grey, and the linear, St Venant-Kirchhoff and neo-Hookean FEM "
+    "references on the P2 reference discretisation (SVK ends at its limit point, x). "
+    "docs/MODEL.md §3 F6: the damping spread is a transient lag.")}
+#: the FEM curves of panel (b): required, and drawn when present
+FEM_REQUIRED = ("fem_linear", "fem_neo_hookean")
+FEM_OPTIONAL = ("fem_svk",)
 
 
 def _damping_units(row) -> str:
@@ -104,16 +112,20 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
                     f"{needs.results_dir / 'fig5_quasistatic' / 'runs.csv'}")
     qs_curve = needs.curve(qs_rs, qs_row, "hca") if qs_row is not None else None
     # -- FEM curves of the same scene (any run of the sets read)
-    fem = {}
-    for model in ("fem_linear", "fem_svk"):
+    fem, stopped = {}, {}
+    for model in FEM_REQUIRED + FEM_OPTIONAL:
         for s in {id(x): x for x in (qs_rs, rs) if x is not None}.values():
             c = s.curves[s.curves["model"] == model]
             if len(c):
                 rid = c["run_id"].iloc[0]
                 fem[model] = c[c["run_id"] == rid].sort_values("time", kind="stable")
+                runs = s.runs[s.runs["run_id"].astype(str) == str(rid)]
+                col = f"status.{model}"
+                stopped[model] = bool(len(runs) and col in runs
+                                      and str(runs[col].iloc[0]) == "failed")
                 break
         else:
-            if rs is not None:
+            if rs is not None and model in FEM_REQUIRED:
                 needs.missing.append(f"{(qs_rs or rs).curves_path}: no rows with model = {model}")
     needs.check()
 
@@ -143,9 +155,13 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
     for model, c in fem.items():
         st = style.MODEL_STYLE[model]
         u, f = _to_paper(c)
-        ax2.plot(u, f, color=st["color"], ls=st["linestyle"], label=st["label"],
+        label = st["label"] + (" (to its limit point)" if stopped.get(model) else "")
+        ax2.plot(u, f, color=st["color"], ls=st["linestyle"], label=label,
                  marker="." if len(u) < 15 else None)
-    ax2.set_title("(b) quasi-static HCA and FEM, same scene", loc="left")
+        if stopped.get(model):
+            ax2.scatter([u[-1]], [f[-1]], marker="x", s=30, linewidths=1.5,
+                        color=st["color"], zorder=5)
+    ax2.set_title("(b) quasi-static HCA and FEM (P2), same scene", loc="left")
     # F6 spread: displacement of each curve at the largest force all of them reach
     fmax = min(np.nanmax(_to_paper(c)[1]) for c in [*ramp_curves.values(), qs_curve])
     at = {}
@@ -165,7 +181,8 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
         ax.grid(alpha=0.25, lw=0.5)
     fig.tight_layout()
     scene = str(ramp.iloc[0].get("name", "fig5"))
-    prov = needs.provenance(quick=quick, dampings=dampings,
+    prov = needs.provenance(quick=quick, dampings=dampings, fem_models=list(fem),
+                            fem_stopped=[m for m, v in stopped.items() if v],
                             scene_description=f"{scene}: HCA force ramp per damping value, "
                             "quasi-static run, FEM references",
                             displacement_at_common_force_cm={str(k): v for k, v in at.items()},

@@ -171,6 +171,29 @@ def closure_fields(needs: Needs) -> tuple[ResultSet | None, list]:
     return rs, data
 
 
+#: a panel whose largest |value| exceeds this many times the FEM's gets a symlog axis
+FLATTEN_RATIO = 10.0
+
+
+def _symlog_if_flattened(ax, fem, series, direction, contact, which) -> float | None:
+    """Give ``ax`` a symlog y axis, linear within a tenth of the FEM contact displacement,
+    when some series exceeds :data:`FLATTEN_RATIO` x the FEM's largest value (closure L's
+    drift, docs/MODEL.md §4 L); returns the linear threshold (cm), or None."""
+    if not fem:
+        return None
+    part = [split_displacement(u, direction)[which] for u in fem]
+    fem_max = max(float(np.max(np.abs(v))) for v in part) / style.CM
+    big = max(float(np.max(np.abs(split_displacement(u, direction)[which])))
+              for _, u, _ in series) / style.CM
+    if not (fem_max > 0 and big > FLATTEN_RATIO * fem_max):
+        return None
+    along = [abs(float(split_displacement(u, direction)[0][contact])) for u in fem]
+    lin = 0.1 * max(along) / style.CM if max(along) > 0 else 0.1 * fem_max
+    lin = float(10.0 ** np.ceil(np.log10(lin)))  # a power of ten: no tick crowds zero
+    ax.set_yscale("symlog", linthresh=lin, linscale=1.0)
+    return lin
+
+
 def _binned(d, v, edges):
     idx = np.digitize(d, edges) - 1
     mid, med = [], []
@@ -221,8 +244,14 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
         m, med = _binned(dist[free], np.abs(a[free]) / ref, edges)
         pos = (m > 0) & (med > 0)
         axes[2].loglog(m[pos], med[pos], label=label, **kw)
-    axes[0].set_ylabel("displacement along the load (cm)")
-    axes[1].set_ylabel("tangential displacement (cm)")
+    scales = {}
+    for ax, i in ((axes[0], 0), (axes[1], 1)):  # one drifting closure must not flatten the rest
+        scales[i] = _symlog_if_flattened(ax, [u for lab, u, _ in series
+                                              if lab.startswith("FEM")], series, direction,
+                                         c, i)
+    axes[0].set_ylabel("displacement along the load (cm)"
+                       + (" [symlog]" if scales[0] else ""))
+    axes[1].set_ylabel("tangential displacement (cm)" + (" [symlog]" if scales[1] else ""))
     axes[2].set_ylabel("|along-load u| / contact value")
     lo, hi = axes[2].get_ylim()
     axes[2].set_ylim(max(lo, 1e-4), min(hi, 2.0))
@@ -234,12 +263,14 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list[Path]:
         ax.set_xlabel("geodesic distance (cm)")
         ax.set_title(t, loc="left")
         ax.grid(alpha=0.25, lw=0.5, which="both")
-    axes[0].legend(fontsize=6, loc="upper right")
+    axes[0].legend(fontsize=6, loc="upper right", frameon=True, framealpha=0.85,
+                   edgecolor="none")
     fig.tight_layout(w_pad=1.0)
     scene = str(row0.get("name", rs.name))
     prov = needs.provenance(scene_description=f"{scene}: {row0.get('geometry.shape', '')}, "
                             f"{row0.get('load.direction', '')} load; one run per closure",
-                            closures=[_closure_of(r) for r, _ in data])
+                            closures=[_closure_of(r) for r, _ in data],
+                            symlog_linthresh_cm={str(k): v for k, v in scales.items()})
     return style.save(fig, out_dir, NAME, prov, FIGURES[NAME])
 
 

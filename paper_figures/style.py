@@ -32,6 +32,7 @@ __all__ = [
     "RC",
     "TEMPERATURE_CMAP",
     "ERROR_CMAP",
+    "DISPLACEMENT_CMAP",
     "HEATMAP_CMAP",
     "LOW_K_COLOUR",
     "UNDEFORMED_COLOUR",
@@ -84,6 +85,8 @@ RC = {
 TEMPERATURE_CMAP = "viridis"
 #: error magnitude on surfaces
 ERROR_CMAP = "magma_r"
+#: displacement magnitude on surfaces (Fig. 3 (h)-(k): HCA beside FEM)
+DISPLACEMENT_CMAP = "cividis"
 #: damping x conductivity error grid
 HEATMAP_CMAP = "cividis"
 #: the paper draws low-conductivity regions red (Fig. 4)
@@ -97,6 +100,7 @@ MODEL_STYLE = {
     "mass_spring": {"color": "#8c564b", "linestyle": ":", "label": "mass-spring"},
     "fem_linear": {"color": "#1f77b4", "linestyle": "--", "label": "FEM linear"},
     "fem_svk": {"color": "#ff7f0e", "linestyle": "-.", "label": "FEM SVK"},
+    "fem_neo_hookean": {"color": "#d62728", "linestyle": "-", "label": "FEM neo-Hookean"},
 }
 
 #: colour and marker of each closure (docs/MODEL.md §4)
@@ -106,6 +110,7 @@ CLOSURE_STYLE = {
     "T": {"color": "#2ca02c", "marker": "s", "label": "HCA T (target)"},
     "E": {"color": "#9467bd", "marker": "^", "label": "HCA E (edge springs)"},
     "W": {"color": "#8c564b", "marker": "v", "label": "HCA W (energy-limited)"},
+    "M": {"color": "#17becf", "marker": "D", "label": "mass-spring M"},
 }
 
 

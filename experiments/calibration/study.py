@@ -1,8 +1,10 @@
 """The calibration study (``study.kind = "calibration"``): one run fits one closure.
 
 A run's scene is the base of its load cases (``study.fit``, ``study.held_out``); the closure
-fitted is ``model.closure``. The run solves the SVK target of every case (through the FEM
-cache, experiments.run.references), fits the closure's free parameters
+fitted is ``model.closure``. The run solves the FEM target of every case (the law
+``study.reference.model``, SVK by default; through the FEM cache,
+experiments.run.references: cases that share ``references.peak`` and the load path share one
+solve, each read up to its own ``load.peak``), fits the closure's free parameters
 (experiments.calibration.fit) and returns the record: its headline numbers as
 ``metric.calibration.*`` columns and the whole record in the run's fields file. The finishing
 step writes each stored record to ``<calibration folder>/<study.record>.json`` (the run
@@ -23,7 +25,7 @@ from experiments.calibration.case_model import CaseModel
 from experiments.calibration.cases import case_scene, scene_cases
 from experiments.calibration.fit import FREE_PARAMETERS, calibrate
 from experiments.calibration.records import save_calibration
-from experiments.calibration.target import svk_reference
+from experiments.calibration.target import fem_target
 from experiments.errors import SceneError
 from experiments.run.result import RunResult, empty_curves
 from experiments.scene.schema import AUTO
@@ -40,14 +42,23 @@ def record_name(scene) -> str:
     return scene["study.record"] or f"{scene.name}-{scene['model.closure']}"
 
 
+#: study.reference.model -> how records name the law of the targets
+LAW_NAMES = {"linear": "linear", "svk": "SVK", "neo_hookean": "neo-Hookean"}
+
+
 def _describe_reference(scene) -> str:
-    return (f"SVK FEM, surface level {scene['references.level']}, "
-            f"{scene['references.n_layers']} radial layers, P{scene['references.order']}")
+    punch = (f", {scene['references.punch']} punch" if scene["load.control"] == "displacement"
+             else "")
+    return (f"{LAW_NAMES[scene['study.reference.model']]} FEM, surface level "
+            f"{scene['references.level']}, {scene['references.n_layers']} radial layers "
+            f"(grading {scene['references.grading']:g}), P{scene['references.order']}{punch}")
 
 
 def run_calibration(scene) -> RunResult:
-    """Fit ``model.closure`` to the SVK targets of the scene's load cases."""
+    """Fit ``model.closure`` to the FEM targets (``study.reference.model``) of the scene's
+    load cases."""
     closure = scene["model.closure"]
+    law = scene["study.reference.model"]
     changes = {}
     if scene["study.equilibrium_force_tol"] != AUTO:
         changes["equilibrium_force_tol"] = scene["study.equilibrium_force_tol"]
@@ -57,7 +68,7 @@ def run_calibration(scene) -> RunResult:
         for case in scene_cases(scene):
             sc = case_scene(scene, case)
             pair = (CaseModel(sc, closure, changes or None),
-                    svk_reference(sc, levels=scene["study.levels"]))
+                    fem_target(sc, law, levels=scene["study.levels"]))
             (fit if case.role == "fit" else held).append(pair)
         rec = calibrate(closure, fit, held, max_evaluations=scene["study.max_evaluations"],
                         hold=scene["study.hold"], name=record_name(scene))
@@ -105,7 +116,8 @@ def report_section(results_dir) -> str:
     if not len(runs):
         return ""
     lines = [f"## Calibration ({Path(results_dir).name})", "",
-             "Free parameters fitted to SVK FEM (experiments.calibration); errors relative to "
+             "Free parameters fitted to FEM (experiments.calibration; the law is in each "
+             "record's reference); errors relative to "
              "the target's contact displacement.", "",
              "| record | closure | status | fitted parameters | fit field RMS | held-out field "
              "RMS |", "|---|---|---|---|---|---|"]
@@ -131,6 +143,7 @@ def _pct(x) -> str:
 def preflight(scene) -> None:
     """A calibratable closure, at least one fitted case, every case scene valid."""
     from experiments.run.build import preflight as build_preflight
+    from experiments.run.references import check_path_keys
 
     where = f"{scene.source or scene.name}: "
     if scene["model.closure"] not in FREE_PARAMETERS:
@@ -143,7 +156,9 @@ def preflight(scene) -> None:
                          "'calibration', got []")
     for case in cases:
         try:
-            build_preflight(case_scene(scene, case))
+            sc = case_scene(scene, case)
+            build_preflight(sc)
+            check_path_keys(sc)
         except SceneError as exc:
             raise SceneError(f"{where}load case {case.name!r}: {exc}") from exc
 
@@ -155,4 +170,4 @@ def provides(scene) -> dict:
 
 CALIBRATION = Study("calibration", run_calibration, finish=finish, report=report_section,
                     preflight=preflight, provides=provides,
-                    doc="one closure fitted to SVK FEM (experiments.calibration)")
+                    doc="one closure fitted to FEM (experiments.calibration)")

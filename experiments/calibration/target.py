@@ -1,4 +1,5 @@
-"""FEM targets of calibration and of the speed-against-error study.
+"""FEM targets of calibration and of the speed-against-error study (linear, SVK or
+neo-Hookean).
 
 A :class:`Reference` is what a surface model is measured against: the contact force and
 displacement at chosen load steps of an FEM solve, and the surface displacement at the last
@@ -60,16 +61,19 @@ def reference_from_fem(case: str, res, n_nodes: int, direction, levels=None,
 def load_levels(n_steps: int, rule: str = "last_four") -> list[int]:
     """The load steps a target keeps (``study.levels``): ``"last_four"`` every
     ``n_steps // 4``-th step, the last four of them (8 steps: 2, 4, 6, 8); ``"final"`` the
-    last one (as index -1)."""
+    last one (as index -1); ``"all"`` every step (1 .. n_steps)."""
     if rule == "final":
         return [-1]
+    if rule == "all":
+        return list(range(1, n_steps + 1))
     step = max(1, n_steps // 4)
     return list(range(step, n_steps + 1, step))[-4:]
 
 
 def fem_target(scene, kind: str = "svk", levels="last_four") -> Reference:
     """The FEM reference of ``scene`` on its surface model's nodes, at the load steps
-    ``levels``: indices into the load path, or a rule of :func:`load_levels`."""
+    ``levels``: indices into the load path (read up to the state of the scene's load.peak,
+    experiments.run.references.run_reference), or a rule of :func:`load_levels`."""
     from experiments.run.build import build_contact, build_mesh, load_direction
     from experiments.run.references import run_reference
 

@@ -7,8 +7,9 @@ kind, and of :func:`code_digest` (the source of ``reference_fem`` and the versio
 scipy and scikit-fem), so that a change to the solver never reads an old result. An entry is
 ``<cache>/<key>.npz`` (the :class:`reference_fem.FEMResult` arrays, its scalars and ``info``
 as JSON, and the warnings the solve emitted, which a hit emits again), written atomically. A
-file that does not read back is a miss (the solve is redone and the file rewritten). Failed
-solves are not cached.
+file that does not read back is a miss (the solve is redone and the file rewritten). A solve
+that fails before its first state is not cached; a nonlinear path that stops after some keeps
+them (``info["stopped"]``, experiments.run.references.solve) and is cached like any other.
 """
 
 from __future__ import annotations
@@ -63,12 +64,16 @@ def _update(h, *items) -> None:
 
 def problem_key(kind: str, problem) -> str:
     """Content hash of solving ``problem`` (experiments.run.references.FEMProblem) by
-    ``kind`` ("linear" | "svk")."""
+    ``kind`` ("linear" | "svk" | "neo_hookean"): the path's load factors and, for the
+    nonlinear kinds, the load steps and the Newton budget are part of it."""
     h = hashlib.sha256()
     s, p, load = problem.solid, problem.patch, problem.load
     columns = np.zeros(0, np.int64) if s.columns is None else np.asarray(s.columns, np.int64)
+    nonlinear = kind != "linear"
     _update(h, code_digest(), kind, problem.order,
-            problem.svk_steps if kind == "svk" else 0,
+            problem.svk_steps if nonlinear else 0,
+            tuple(float(x) for x in getattr(problem, "load_factors", ())),
+            int(getattr(problem, "newton_budget", 40)) if nonlinear else 0,
             np.asarray(s.points, np.float64), np.asarray(s.tets, np.int64),
             np.asarray(s.surface_to_fem, np.int64), s.kind, columns,
             np.asarray(problem.supports, np.int64),

@@ -12,6 +12,17 @@ All metrics are dimensionless:
   the reference.
 - :func:`nonlinearity_index`: ``max |F(d) - F_end d / d_end| / |F_end|`` over the loading
   branch; 0 for a straight line through the origin.
+
+Along a load path (a quasi-static staircase or an FEM path, one state per level; the
+large-deformation study, docs/LARGE_DEFORMATION.md):
+
+- :func:`states_at`: a model's surface field at a contact displacement between its states
+  (linear in the contact displacement, the zero state first).
+- :func:`level_errors`: per state k of a reference, the model's relative field RMS error and
+  contact-force error at matched displacement d_k, and its contact-displacement error at
+  matched force F_k.
+- :func:`secant_ratio`: the secant stiffness F/d at the last state over that at the first
+  (1 for a linear curve, < 1 softening, > 1 stiffening).
 """
 
 from __future__ import annotations
@@ -27,6 +38,9 @@ __all__ = [
     "curve_l2_error",
     "stiffness_ratio",
     "nonlinearity_index",
+    "states_at",
+    "level_errors",
+    "secant_ratio",
 ]
 
 
@@ -150,3 +164,79 @@ def nonlinearity_index(d, f) -> float:
         return float("nan")
     chord = ff[-1] * dd / dd[-1]
     return float(np.max(np.abs(ff - chord)) / ff[-1])
+
+
+def _with_zero(d, *arrays):
+    """The reached states (finite d) with the zero state first, sorted by |d|."""
+    d = np.abs(np.asarray(d, float))
+    ok = np.isfinite(d)
+    out = [np.r_[0.0, d[ok]]]
+    for a in arrays:
+        a = np.asarray(a, float)[ok]
+        out.append(np.concatenate([np.zeros((1,) + a.shape[1:]), a]))
+    order = np.argsort(out[0], kind="stable")
+    return [x[order] for x in out]
+
+
+def states_at(d_states, U_states, d_query) -> np.ndarray:
+    """Fields ``(q, n, 3)`` at contact displacements ``d_query (q,)`` (magnitudes), linear in
+    |d| between the states ``U_states (k, n, 3)`` at ``d_states (k,)`` (the zero state
+    prepended; unreached states are NaN and ignored); NaN outside the states' range."""
+    d, U = _with_zero(d_states, U_states)
+    q = np.abs(np.asarray(d_query, float))
+    out = np.full((len(q),) + U.shape[1:], np.nan)
+    for i, x in enumerate(q):
+        if not (np.isfinite(x) and x <= d[-1] * (1 + 1e-12)):
+            continue
+        j = int(np.clip(np.searchsorted(d, x), 1, len(d) - 1))
+        w = (x - d[j - 1]) / (d[j] - d[j - 1]) if d[j] > d[j - 1] else 1.0
+        out[i] = (1 - w) * U[j - 1] + w * U[j]
+    return out
+
+
+def _interp_within(x, xp, fp) -> np.ndarray:
+    """np.interp on increasing ``xp``, NaN outside [xp[0], xp[-1]]."""
+    x = np.asarray(x, float)
+    y = np.interp(x, xp, fp)
+    y[~(np.isfinite(x) & (x >= xp[0]) & (x <= xp[-1] * (1 + 1e-12)))] = np.nan
+    return y
+
+
+def level_errors(model: dict, ref: dict) -> dict:
+    """Errors of ``model`` against ``ref`` at every state of ``ref``.
+
+    Both are dicts of ``displacement (k,)``, ``force (k,)`` (contact, along the load, m and
+    N; NaN for states not reached) and ``field (k, n, 3)``. Returns ``(k_ref,)`` arrays:
+
+    - ``field_rms``: RMS_n |U_m(d_k) - U_ref,k| / |d_k|, U_m between the model's states
+      (:func:`states_at`) at the reference's contact displacement d_k;
+    - ``force_error``: F_m(d_k) / F_ref,k - 1 (F_m interpolated in |d| on the model's
+      loading branch, the zero state first);
+    - ``displacement_error``: d_m(F_k) / d_ref,k - 1 (d_m interpolated in |F| up to the
+      model's force peak).
+
+    NaN where the model's states do not cover d_k (or F_k): no extrapolation.
+    """
+    d_ref = np.abs(np.asarray(ref["displacement"], float))
+    f_ref = np.abs(np.asarray(ref["force"], float))
+    dm, fm = _with_zero(model["displacement"], np.abs(np.asarray(model["force"], float)))
+    dm = np.maximum.accumulate(dm)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        force_error = _interp_within(d_ref, dm, fm) / f_ref - 1.0
+        k = int(np.argmax(fm)) + 1  # the loading branch: up to the force peak
+        disp_error = _interp_within(f_ref, np.maximum.accumulate(fm[:k]), dm[:k]) / d_ref - 1.0
+        U = states_at(model["displacement"], model["field"], d_ref)
+        err = np.linalg.norm(U - np.asarray(ref["field"], float), axis=2)
+        field_rms = np.sqrt(np.mean(err ** 2, axis=1)) / d_ref
+    return {"field_rms": field_rms, "force_error": force_error,
+            "displacement_error": disp_error}
+
+
+def secant_ratio(d, f) -> float:
+    """(F/d at the last reached state) / (F/d at the first), magnitudes; NaN with fewer than
+    two reached states or no force at the first (a curve without stiffness)."""
+    d, f = np.abs(np.asarray(d, float)), np.abs(np.asarray(f, float))
+    ok = np.flatnonzero(np.isfinite(d) & np.isfinite(f) & (d > 0))
+    if ok.size < 2 or not f[ok[0]] > 0:
+        return float("nan")
+    return float((f[ok[-1]] / d[ok[-1]]) / (f[ok[0]] / d[ok[0]]))

@@ -1,13 +1,16 @@
 """The real run function: one scene through the heat-analogy model and its FEM references.
 
 :func:`simulate_scene` (the run function of ``study.kind = "scene"``) builds the model
-(experiments.run.build), runs the load protocol, solves the linear and/or SVK references at the
-peak load (experiments.run.references, through the FEM cache of the run context), and returns a
-RunResult with
+(experiments.run.build), runs the load protocol, solves the linear, SVK and/or neo-Hookean
+references (``references.models``) at the peak load (experiments.run.references, through the
+FEM cache of the run context; under displacement control the patch is a rigid punch,
+``references.punch``), and returns a RunResult with
 
 - row: ``status`` (of the HCA run: ok, unstable, failed), ``status.fem_<kind>`` (ok or
   failed: a reference that cannot be solved, e.g. SVK past its limit point, is reported
-  there and in the message, and the HCA result is kept), ``metric.hca.*`` (contact
+  there and in the message, naming the step and the limit stretch, and the HCA result is
+  kept; the converged part of its path is still a curve, with
+  ``metric.fem_<kind>.reached_displacement``), ``metric.hca.*`` (contact
   displacement at the peak, peak force, steps, dt, nonlinearity
   index, equilibrium/drift flags), ``metric.fem_<kind>.*`` (field RMS/max error, curve L2
   error, stiffness ratio, nonlinearity, contact displacement, Newton iterations) and
@@ -27,7 +30,7 @@ import pandas as pd
 
 from experiments.run import metrics as M
 from experiments.run.build import build_model, build_protocol, conductivity_field, load_direction
-from experiments.run.references import run_reference
+from experiments.run.references import check_path_keys, run_reference
 from experiments.run.result import RunResult
 from experiments.scene.scene import Scene
 from experiments.studies.study import Study
@@ -114,7 +117,7 @@ def simulate_scene(scene: Scene) -> RunResult:
             with warnings.catch_warnings(record=True) as caught_fem:
                 warnings.simplefilter("always")
                 try:
-                    res, _, u_ref = run_reference(scene, kind, mesh, contact)
+                    res, _, u_ref = run_reference(scene, kind, mesh, contact, partial=True)
                 except Exception as exc:  # the HCA result stays; the reference is reported
                     row[f"status.{key}"] = "failed"
                     messages.append(f"{key}: {type(exc).__name__}: {exc}")
@@ -122,8 +125,16 @@ def simulate_scene(scene: Scene) -> RunResult:
                 finally:
                     caught.extend(caught_fem)
             row[f"time.{key}"] = time.perf_counter() - t2
-            row[f"status.{key}"] = "ok"
             fd, ff = np.asarray(res.displacement), np.asarray(res.force)
+            lf = np.asarray(getattr(res, "load_factors", np.linspace(0, 1, len(fd))))
+            if res.info.get("stopped"):  # its converged states are kept as its curve
+                row[f"status.{key}"] = "failed"
+                row[f"metric.{key}.reached_displacement"] = float(fd[-1])
+                messages.append(f"{key}: SolverError: {res.info['stopped']}")
+                curves.append(pd.DataFrame({"model": key, "time": lf * t_cmp, "force": ff,
+                                            "displacement": fd}))
+                continue
+            row[f"status.{key}"] = "ok"
             rms, mx = M.field_errors(u_hca, u_ref, fd[-1])
             row.update({
                 f"metric.{key}.contact_displacement": float(fd[-1]),
@@ -134,7 +145,6 @@ def simulate_scene(scene: Scene) -> RunResult:
                 f"metric.{key}.nonlinearity": M.nonlinearity_index(fd, ff),
                 f"metric.{key}.newton_iterations": int(np.sum(res.newton_iterations)),
             })
-            lf = np.asarray(getattr(res, "load_factors", np.linspace(0, 1, len(fd))))
             curves.append(pd.DataFrame({"model": key, "time": lf * t_cmp, "force": ff,
                                         "displacement": fd}))
             fields[f"{key}_displacement"] = np.asarray(u_ref)
@@ -216,5 +226,6 @@ def _fields(scene, model, traj, mesh, contact, supports, snap_times) -> dict:
 
 
 #: the study of ``study.kind = "scene"``
-SCENE = Study("scene", simulate_scene, doc="the surface model and the FEM references the scene "
-              "asks for (experiments.run.simulate)")
+SCENE = Study("scene", simulate_scene, preflight=check_path_keys,
+              doc="the surface model and the FEM references the scene asks for "
+                  "(experiments.run.simulate)")

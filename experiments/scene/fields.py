@@ -80,7 +80,7 @@ def _f(key, kind, default, doc, **kw) -> Field:
 
 _CLOSURES = ("L", "A", "T", "E", "W", "M")
 #: values of study.kind (experiments.studies.kinds.STUDIES has one Study for each)
-STUDY_KINDS = ("scene", "pareto", "calibration")
+STUDY_KINDS = ("scene", "pareto", "calibration", "large_deformation")
 #: every scene key, in the order of docs/SCENES.md
 FIELDS = [
     # -- identity -------------------------------------------------------------------------
@@ -216,8 +216,9 @@ FIELDS = [
     _f("model.snapshots", "int", 4, "Number of position snapshots kept in fields/*.npz.",
        lo=0, hi=100),
     # -- references -----------------------------------------------------------------------
-    _f("references.models", "strs", [], "FEM references to run ([] = none).",
-       choices=("linear", "svk"), spec="docs/FEM.md"),
+    _f("references.models", "strs", [], "FEM references to run ([] = none): linear, St "
+       "Venant-Kirchhoff, compressible neo-Hookean (curve models fem_linear, fem_svk, "
+       "fem_neo_hookean).", choices=("linear", "svk", "neo_hookean"), spec="docs/FEM.md §2"),
     _f("references.mass_spring", "bool", False, "Also run the surface mass-spring baseline "
        "(heatsim closure M: edge springs k_s = model.spring_stiffness, no heat) on the same "
        "mesh, supports and protocol; curve model 'mass_spring'.", spec="§4 E"),
@@ -231,13 +232,35 @@ FIELDS = [
        lo=0.0, open_lo=True, spec="docs/FEM.md §3"),
     _f("references.plate_thickness", "float", 0.01, "Plate thickness of the plane's FEM solid.",
        dim="length", lo=0.0, open_lo=True),
-    _f("references.svk_steps", "int", 10, "SVK load steps.", lo=1, hi=1000),
+    _f("references.svk_steps", "int", 10, "Load steps of the nonlinear references (SVK and "
+       "neo-Hookean), equal in size; see references.load_factors.", lo=1, hi=1000),
+    _f("references.load_factors", "floats", [], "Load factors of the FEM load path (fractions "
+       "of its peak, increasing, the last 1); every state is recorded, so one path serves "
+       "every level read from it ([] = references.svk_steps equal steps; linear FEM: the "
+       "peak only).", lo=0.0, hi=1.0, open_lo=True, spec="docs/LARGE_DEFORMATION.md",
+       hashed_at_default=False),
+    _f("references.peak", "float", AUTO, "Peak of the FEM load path ('auto' = load.peak). A "
+       "larger value poses one longer path that scenes with smaller load.peak share (each is "
+       "compared at the state of its own load.peak, which must be a state of the path).",
+       dim="load", lo=0.0, open_lo=True, auto=True, spec="docs/LARGE_DEFORMATION.md",
+       hashed_at_default=False),
+    _f("references.punch", "choice", "bonded", "Displacement control: the FEM contact patch is "
+       "a rigid punch; 'bonded' prescribes every component of its nodes, 'frictionless' only "
+       "the component along the load (they slide sideways). The force is the patch "
+       "reaction.", choices=("bonded", "frictionless"), spec="docs/FEM.md §4",
+       hashed_at_default=False),
+    _f("references.newton_budget", "int", 40, "Newton iterations allowed per load step of the "
+       "nonlinear references (SolverError naming the step when spent; a reference that stops "
+       "keeps its converged states).", lo=1, hi=1000, spec="docs/FEM.md §2",
+       hashed_at_default=False),
     # -- study: what a run computes (docs/CONTRACT.md "Studies") --------------------------
     _f("study.kind", "choice", "scene", "What a run computes: 'scene' the surface model and "
        "the references it asks for; 'pareto' one configuration of the speed-against-error "
        "study on one validation case (docs/SPEED_VS_ERROR.md); 'calibration' the free "
-       "parameters of model.closure fitted to SVK FEM. With 'scene' the other study.* keys "
-       "are unused.", choices=STUDY_KINDS, hashed_at_default=False),
+       "parameters of model.closure fitted to FEM (study.reference.model); "
+       "'large_deformation' the surface model driven quasi-statically through every state of "
+       "the FEM load path, compared at each (docs/LARGE_DEFORMATION.md). With 'scene' the "
+       "other study.* keys are unused.", choices=STUDY_KINDS, hashed_at_default=False),
     _f("study.config", "str", "", "pareto: the configuration's name (a row of summary.csv).",
        hashed_at_default=False),
     _f("study.case", "str", "", "pareto: the validation case's name (the scene column of "
@@ -249,12 +272,17 @@ FIELDS = [
        hashed_at_default=False),
     _f("study.repeats", "int", 3, "pareto: timed repeats of each update (the median is "
        "reported).", lo=1, hi=100, hashed_at_default=False),
-    _f("study.hold", "float", 5.0, "pareto, calibration: longest hold of each level of the "
-       "quasi-static force staircase (s); a level ends at the §4 equilibrium.", dim="time",
-       lo=0.0, open_lo=True, spec="§4", hashed_at_default=False),
+    _f("study.hold", "float", 5.0, "pareto, calibration, large_deformation: longest hold of "
+       "each level of the quasi-static staircase (s); a level ends at the §4 equilibrium.",
+       dim="time", lo=0.0, open_lo=True, spec="§4", hashed_at_default=False),
     _f("study.reference.model", "choice", "svk", "pareto: the FEM reference every "
-       "configuration is measured against.", choices=("linear", "svk"),
-       hashed_at_default=False),
+       "configuration is measured against; calibration: the law of the fitted targets; "
+       "large_deformation: the reference whose forces are the levels of force control.",
+       choices=("linear", "svk", "neo_hookean"), hashed_at_default=False),
+    _f("study.control", "choice", "displacement", "large_deformation: how the surface model "
+       "is driven through the states of the FEM path: 'displacement' the contact moved to "
+       "each state's displacement, 'force' each state's force of study.reference.model.",
+       choices=("displacement", "force"), spec="§8.17", hashed_at_default=False),
     _f("study.reference.level", "int", 1, "pareto: FEM surface refinement level of the "
        "reference.", lo=0, hi=4, hashed_at_default=False),
     _f("study.reference.order", "int", 1, "pareto: element order of the reference.", lo=1,
@@ -277,10 +305,11 @@ FIELDS = [
     _f("study.max_evaluations", "int", 40, "calibration: most residual evaluations of the "
        "fit (finite-difference Jacobian columns included).", lo=1, hi=100000,
        hashed_at_default=False),
-    _f("study.levels", "choice", "last_four", "calibration: the SVK load steps fitted: "
-       "every (references.svk_steps // 4)-th step, the last four of them, or the final "
-       "load only.", choices=("last_four", "final"), hashed_at_default=False),
-    _f("study.equilibrium_force_tol", "float", AUTO, "calibration: force tolerance of the §4 "
-       "equilibrium that ends a staircase level ('auto': the model's default).", lo=0.0,
-       open_lo=True, auto=True, spec="§4", hashed_at_default=False),
+    _f("study.levels", "choice", "last_four", "calibration: the FEM load steps fitted: "
+       "every (references.svk_steps // 4)-th step, the last four of them; the final load "
+       "only; or every state of the path up to the case's load.peak.",
+       choices=("last_four", "final", "all"), hashed_at_default=False),
+    _f("study.equilibrium_force_tol", "float", AUTO, "calibration, large_deformation: force "
+       "tolerance of the §4 equilibrium that ends a staircase level ('auto': the model's "
+       "default).", lo=0.0, open_lo=True, auto=True, spec="§4", hashed_at_default=False),
 ]

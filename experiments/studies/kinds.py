@@ -10,13 +10,15 @@ from __future__ import annotations
 from experiments.calibration.study import CALIBRATION
 from experiments.errors import SceneError
 from experiments.run.simulate import SCENE
+from experiments.studies.large_deformation.study import LARGE_DEFORMATION
 from experiments.studies.pareto.study import PARETO
 from experiments.studies.study import Study
 
 __all__ = ["STUDIES", "study_kind"]
 
 #: study.kind -> Study
-STUDIES: dict[str, Study] = {s.kind: s for s in (SCENE, PARETO, CALIBRATION)}
+STUDIES: dict[str, Study] = {s.kind: s for s in (SCENE, PARETO, CALIBRATION,
+                                                   LARGE_DEFORMATION)}
 
 
 def study_kind(kind: str) -> Study:
