@@ -117,15 +117,17 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
     cax = fig.add_subplot(grid[:2, 4])
     cb = fig.colorbar(sm, cax=cax)
     cb.set_label("temperature T (SI units, N/m)")
-    fem_key, compare = _compare_row(fig, grid, data, arrow)
+    fem_key, compare, compare_factor = _compare_row(fig, grid, data, arrow)
     prov = needs.provenance(displacement_factor=factor,
                             views={"compressive": COMPRESSIVE_VIEWS, "tensile": TENSILE_VIEWS},
-                            fem_field=fem_key, compare=compare)
+                            fem_field=fem_key, compare=compare,
+                            compare_displacement_factor=compare_factor)
     return style.save(fig, out_dir, NAME, prov, FIGURES[NAME])
 
 
-def _compare_row(fig, grid, data, arrow) -> tuple[str, dict]:
-    """Panels (h)-(k): HCA and FEM surfaces at the same load, |u| on one scale."""
+def _compare_row(fig, grid, data, arrow) -> tuple[str, dict, float]:
+    """Panels (h)-(k): HCA and FEM surfaces at the same load, |u| on one scale and one
+    displacement factor; (FEM field key, per-panel summary, factor)."""
     surfaces = []
     for direction in ("compressive", "tensile"):
         _, f = data[direction]
@@ -143,8 +145,8 @@ def _compare_row(fig, grid, data, arrow) -> tuple[str, dict]:
         P = style.displayed(f["rest_points"], f["rest_points"] + u, factor)
         ax = fig.add_subplot(grid[2, c], projection="3d")
         umax = float(np.max(mag)) / style.CM
-        sm = style.draw_surface(ax, P, f["faces"], mag / style.CM, cmap=style.DISPLACEMENT_CMAP,
-                                norm=norm, view=COMPARE_VIEW,
+        sm = style.draw_surface(ax, P, f["faces"], mag / style.CM,
+                                cmap=style.DISPLACEMENT_CMAP, norm=norm, view=COMPARE_VIEW,
                                 title=f"({letter}) {who}, {VERB[direction]}\n"
                                 f"max |u| {umax:.3g} cm")
         style.mark_contact(ax, P[f["contact"]], -1 if direction == "compressive" else 1,
@@ -152,7 +154,8 @@ def _compare_row(fig, grid, data, arrow) -> tuple[str, dict]:
         compare[f"{letter}"] = {"direction": direction, "model": who, "max_u_cm": umax}
     cb = fig.colorbar(sm, cax=fig.add_subplot(grid[2, 4]))
     cb.set_label("|u| (cm)" + (f", drawn x {factor:g}" if factor != 1 else ""))
-    return surfaces[1][1], compare
+    key = fem_field(data["compressive"][1])[0]
+    return key, compare, factor
 
 
 def _fem_label(key: str) -> str:

@@ -10,7 +10,10 @@ what a figure should show without reading the tables through paper_figures:
 - ``fig5``: ``f5gNN`` (a force ramp with damping NN kgf s/cm), ``f5qs`` (quasi-static, with
   the ``fem_linear`` and ``fem_svk`` curves);
 - ``closures``: ``cl<closure>`` for closures A, T, E, L, each with both FEM displacements;
-- ``grid``: ``g<damping>_<conductivity>`` (kgf s/cm, cm^2) with both FEM error metrics.
+- ``grid``: ``g<damping>_<conductivity>`` (kgf s/cm, cm^2) with both FEM error metrics;
+- ``large_deformation``: ``ld<closure><c|p><control><direction>`` (c: calibrated, p: paper
+  defaults; control ``d``/``f``; direction ``c``/``t``) with the FEM paths of
+  :data:`LD_FEM_STIFFNESS`, the HCA curves of :data:`LD_MODELS` and levels.csv.
 """
 
 from __future__ import annotations
@@ -29,6 +32,18 @@ DAMPINGS = (1.0, 2.0, 4.0, 5.0, 6.0, 7.0, 9.0, 10.0)
 CLOSURE_GAINS = {"A": 1.0, "T": 0.9, "E": 1.1, "L": 1.4}
 #: the damping (kgf s/cm) and conductivity (cm^2) values of the synthetic grid
 GRID = ((1.0, 5.0, 10.0), (0.1, 0.4, 1.0))
+#: the compression levels (fractions of the 8 cm height) of the synthetic large-deformation
+#: path, its height (m) and the FEM curves F = k d (1 + s d / H) with (k N/m, s)
+LD_LEVELS = (0.01, 0.05, 0.1, 0.2, 0.3)
+LD_HEIGHT = 0.08
+LD_FEM_STIFFNESS = {"fem_linear": (130.0, 0.0), "fem_svk": (125.0, -1.5),
+                    "fem_neo_hookean": (128.0, -0.8)}
+#: SVK stops after this many states (its path reaches 10 %)
+LD_SVK_STATES = 3
+#: (closure, calibrated) -> (k N/m, s, states reached) of the synthetic HCA curves; M
+#: stiffens off the force axis (> 1.6 x the largest FEM force)
+LD_MODELS = {("A", False): (40.0, -0.5, 4), ("A", True): (120.0, -0.3, 5),
+             ("T", True): (110.0, 0.0, 5), ("M", False): (130.0, 8.0, 5)}
 
 
 def superquadric_net(n_u=20, n_v=20, a=(0.05, 0.05, 0.04), eps=0.7):
@@ -150,6 +165,7 @@ def make_synthetic_results(root: Path, n: int = 20) -> Path:
         rows.append(_row(rid, "fig3", **{"load.direction": direction}))
         sgn = -1 if direction == "compressive" else 1
         fields[rid] = _fields(sq, sqf, top, sup_sq, sgn, 0.008, 0.02, k_sq)
+        fields[rid]["fem_neo_hookean_displacement"] = 0.3 * fields[rid]["fem_linear_displacement"]
         curves += _ramp_curve(rid, "hca", 10 * KGF / 0.01)
     _write(root, "fig3", rows, curves, fields)
 
@@ -176,10 +192,13 @@ def make_synthetic_results(root: Path, n: int = 20) -> Path:
         rid = f"f5g{int(g):02d}"
         rows.append(_row(rid, "fig5", **{"model.damping": g * KGF / 0.01}))
         curves += _ramp_curve(rid, "hca", g * KGF / 0.01)
-    rows.append(_row("f5qs", "fig5", **{"load.rate": 1e-4 * KGF}))
+    rows.append(_row("f5qs", "fig5", **{"load.rate": 1e-4 * KGF, "status.fem_svk": "failed",
+                                        "status.fem_linear": "ok",
+                                        "status.fem_neo_hookean": "ok"}))
     curves += _ramp_curve("f5qs", "hca", 0.0)
     curves += _ramp_curve("f5qs", "fem_linear", 0.0, K=0.9 * KGF / 0.01)
-    F = np.linspace(0, 1.2 * KGF, 30)
+    curves += _ramp_curve("f5qs", "fem_neo_hookean", 0.0, K=0.85 * KGF / 0.01)
+    F = np.linspace(0, 0.8 * KGF, 20)  # SVK stopped at its limit point
     curves += [("f5qs", "fem_svk", fi / 0.1, fi, fi / (0.9 * KGF / 0.01) * (1 + 0.1 * fi / KGF))
                for fi in F]
     _write(root, "fig5", rows, curves, {})
@@ -203,7 +222,82 @@ def make_synthetic_results(root: Path, n: int = 20) -> Path:
                 "metric.fem_linear.disp_rel_rms": 0.2 + 0.02 * g - 0.05 * k,
                 "metric.fem_svk.disp_rel_rms": 0.25 + 0.02 * g - 0.05 * k}))
     _write(root, "grid", rows, [], {})
+    _large_deformation(root)
     return root
+
+
+def ld_curve(k: float, s: float, n: int, levels=LD_LEVELS) -> tuple[np.ndarray, np.ndarray]:
+    """(d m, F N) of a synthetic path F = k d (1 + s d / H) at the first ``n`` levels."""
+    d = np.asarray(levels[:n]) * LD_HEIGHT
+    return d, k * d * (1 + s * d / LD_HEIGHT)
+
+
+def ld_run_id(closure: str, cal: bool, control: str, direction: str) -> str:
+    return f"ld{closure}{'c' if cal else 'p'}{control[0]}{direction[0]}"
+
+
+def _large_deformation(root: Path) -> None:
+    """The large-deformation set: runs.csv, curves.csv and levels.csv (module docstring)."""
+    rows, curves, levels = [], [], []
+    nh = ld_curve(*LD_FEM_STIFFNESS["fem_neo_hookean"], len(LD_LEVELS))
+    for direction in ("compressive", "tensile"):
+        for control in ("displacement", "force"):
+            for (closure, cal), (k, s, n) in LD_MODELS.items():
+                rid = ld_run_id(closure, cal, control, direction)
+                rows.append(_row(rid, "large_deformation", **{
+                    "model.closure": closure, "model.calibration": f"ld-{closure}" if cal
+                    else "", "study.control": control, "study.kind": "large_deformation",
+                    "load.direction": direction, "geometry.a": "[0.05, 0.05, 0.04]",
+                    "status": "ok" if n == len(LD_LEVELS) else "unstable",
+                    "status.fem_svk": "failed", "status.fem_linear": "ok",
+                    "status.fem_neo_hookean": "ok"}))
+                if control == "displacement":
+                    d, f = ld_curve(k, s, n)
+                else:  # at the neo-Hookean forces: d solves k d (1 + s d / H) = F,
+                    f = nh[1][:n]  # up to the model's force peak (beyond: not reached)
+                    d = np.array([_solve_d(k, s, fi) for fi in f])
+                    f, d = f[np.isfinite(d)], d[np.isfinite(d)]
+                    n = len(d)
+                curves += [(rid, "hca", t, fi, di) for t, fi, di in
+                           zip(np.r_[0.0, LD_LEVELS[:n]], np.r_[0.0, f], np.r_[0.0, d],
+                               strict=True)]
+                for model, (kf, sf) in LD_FEM_STIFFNESS.items():
+                    nf = LD_SVK_STATES if model == "fem_svk" else len(LD_LEVELS)
+                    df, ff = ld_curve(kf, sf, nf)
+                    curves += [(rid, model, t, fi, di) for t, fi, di in
+                               zip(np.r_[0.0, LD_LEVELS[:nf]], np.r_[0.0, ff], np.r_[0.0, df],
+                                   strict=True)]
+                for j, c in enumerate(LD_LEVELS):  # errors against neo-Hookean: known values
+                    ok = j < n
+                    levels.append({
+                        "model": closure, "label": "", "calibrated": cal, "control": control,
+                        "direction": direction, "reference": "fem_neo_hookean",
+                        "state": j + 1, "compression": c,
+                        "field_rms": (0.1 + 0.01 * j + (0.05 if cal else 0.0)) if ok
+                        else np.nan,
+                        "force_error": (k / 128.0 - 1 + 0.01 * j) if ok else np.nan,
+                        "displacement_error": (128.0 / k - 1 - 0.01 * j) if ok else np.nan})
+        for model in ("fem_linear", "fem_svk"):
+            for j, c in enumerate(LD_LEVELS):
+                ok = model == "fem_linear" or j < LD_SVK_STATES
+                levels.append({"model": model, "label": "", "calibrated": False,
+                               "control": "displacement", "direction": direction,
+                               "reference": "fem_neo_hookean", "state": j + 1,
+                               "compression": c,
+                               "field_rms": 0.005 * (j + 1) if ok else np.nan,
+                               "force_error": 0.02 * (j + 1) if ok else np.nan,
+                               "displacement_error": -0.02 * (j + 1) if ok else np.nan})
+    _write(root, "large_deformation", rows, curves, {})
+    pd.DataFrame(levels).to_csv(root / "large_deformation" / "levels.csv", index=False)
+
+
+def _solve_d(k: float, s: float, f: float) -> float:
+    """The root d > 0 of k d (1 + s d / H) = f."""
+    if s == 0:
+        return f / k
+    a, b = k * s / LD_HEIGHT, k
+    disc = b * b + 4 * a * f
+    return float((-b + np.sqrt(disc)) / (2 * a)) if disc >= 0 else float("nan")
 
 
 @contextlib.contextmanager

@@ -30,12 +30,17 @@ from tests.paper_figures.synthetic import (
     DAMPINGS,
     GRID,
     KGF,
+    LD_FEM_STIFFNESS,
+    LD_HEIGHT,
+    LD_MODELS,
     draft_quality,
+    ld_run_id,
     make_synthetic_results,
 )
 
 CM = 0.01
-FIGURE_MODULES = ("fig3", "fig4", "fig5", "profiles", "error_maps", "heatmap")
+FIGURE_MODULES = ("fig3", "fig4", "fig5", "profiles", "error_maps", "heatmap",
+                  "large_deformation")
 #: the runs and result files each figure draws from (relative to the results directory)
 EXPECTED_SOURCES = {
     "fig3": (["f3c", "f3t"], ["fig3/runs.csv", "fig3/metadata.json", "fig3/fields/f3c.npz",
@@ -52,6 +57,11 @@ EXPECTED_SOURCES = {
                 ["grid/runs.csv", "grid/metadata.json"]),
 }
 EXPECTED_SOURCES["error_maps"] = EXPECTED_SOURCES["profiles"]
+EXPECTED_SOURCES["large_deformation"] = (
+    sorted(ld_run_id(cl, cal, ctl, dr) for (cl, cal) in LD_MODELS
+           for ctl in ("displacement", "force") for dr in ("compressive", "tensile")),
+    [f"large_deformation/{f}" for f in ("runs.csv", "curves.csv", "metadata.json",
+                                        "levels.csv")])
 #: closures in the figures' order (paper_figures.style.CLOSURE_STYLE) with their labels
 CLOSURE_ORDER = {"L": "HCA L (literal)", "A": "HCA A (tethered)", "T": "HCA T (target)",
                  "E": "HCA E (edge springs)"}
@@ -229,14 +239,15 @@ def test_png_and_pdf_carry_provenance(drawn):
 
 
 def test_draw_all_returns_every_figure_and_index_has_captions(drawn):
-    from paper_figures import CORE_MODULES, figure_index
+    from paper_figures import CORE_MODULES, MODULES, figure_index
 
     tmp_path, figures = drawn
-    assert set(figures) == set(CORE_MODULES) == set(FIGURE_MODULES)
+    assert set(figures) == set(CORE_MODULES) | {"large_deformation"} == set(FIGURE_MODULES)
+    assert set(FIGURE_MODULES) == set(MODULES) - {"pareto"}
     assert figures.missing is None
     index = figure_index(tmp_path)
     assert [name for name, _, _ in index] == ["fig3", "fig4", "fig5", "profiles",
-                                              "error_maps", "heatmap"]
+                                              "error_maps", "heatmap", "large_deformation"]
     assert all(p.is_file() and cap for _, p, cap in index)
 
 
@@ -245,9 +256,9 @@ def check_fig3(d: Drawn, results: Path) -> None:
     from paper_figures.fig3 import COMPRESSIVE_VIEWS, TENSILE_VIEWS
 
     f = {rid: _fields(results, "fig3", rid) for rid in ("f3c", "f3t")}
-    assert [type(ax).__name__ for ax in d.fig.axes].count("Axes3D") == 7
-    s = d.surfaces
-    assert [x.title.split(")")[0] + ")" for x in s] == [f"({c})" for c in "abcdefg"]
+    assert [type(ax).__name__ for ax in d.fig.axes].count("Axes3D") == 11
+    s, compare = d.surfaces[:7], d.surfaces[7:]
+    assert [x.title.split(")")[0] + ")" for x in d.surfaces] == [f"({c})" for c in "abcdefghijk"]
     assert "undeformed" in s[0].title
     assert all("compressed" in x.title for x in s[1:5])
     assert all("stretched" in x.title for x in s[5:])
@@ -262,11 +273,24 @@ def check_fig3(d: Drawn, results: Path) -> None:
         assert_array_equal(x.faces, f[rid]["faces"])
     # the compressed body's contact is pushed down, the stretched one's pulled up
     assert s[1].points[c, 2] < s[0].points[c, 2] < s[5].points[c, 2]
-    assert [a[2] for a in d.arrows] == [-1] * 4 + [1] * 2
-    for (ax, point, _), x in zip(d.arrows, s[1:], strict=True):
+    assert [a[2] for a in d.arrows[:6]] == [-1] * 4 + [1] * 2
+    for (ax, point, _), x in zip(d.arrows[:6], s[1:], strict=True):
         assert ax is x.ax
         assert_allclose(point, x.points[c], rtol=1e-12)
-    assert "temperature" in d.fig.axes[-1].get_ylabel()
+    labels = [ax.get_ylabel() for ax in d.fig.axes]
+    assert any("temperature" in lab for lab in labels)
+    # (h)-(k): HCA beside the neo-Hookean FEM field of the same run, |u| in cm, one factor
+    assert d.provenance["fem_field"] == "fem_neo_hookean_displacement"
+    g = d.provenance["compare_displacement_factor"]
+    want = [("f3c", None), ("f3c", "fem_neo_hookean_displacement"), ("f3t", None),
+            ("f3t", "fem_neo_hookean_displacement")]
+    for x, (rid, key) in zip(compare, want, strict=True):
+        u = f[rid]["points"] - f[rid]["rest_points"] if key is None else f[rid][key]
+        assert ("FEM neo-Hookean" in x.title) == (key is not None)
+        assert_allclose(x.values, np.linalg.norm(u, axis=1) / CM, rtol=1e-12)
+        assert_allclose(x.points, (f[rid]["rest_points"] + g * u) / CM, rtol=1e-12)
+    assert [a[2] for a in d.arrows[6:]] == [-1, -1, 1, 1]
+    assert any(lab.startswith("|u| (cm)") for lab in labels)
 
 
 def test_fig3_shows_the_compressed_and_the_stretched_body(drawing, results):
@@ -360,14 +384,21 @@ def check_fig5(d: Drawn, results: Path) -> None:
     assert np.all(np.diff(at) < 0)  # right to left: more damping, less displacement
     grey, *rest = ax2.get_lines()
     assert [ln.get_label() for ln in rest] == ["_child2", "HCA quasi-static", "FEM linear",
-                                               "FEM SVK"]
+                                               "FEM neo-Hookean",
+                                               "FEM SVK (to its limit point)"]
     for ln, rid in ((grey, "f5g01"), (rest[0], "f5g10")):
         assert_allclose(ln.get_xdata(), paper(rid)[0], rtol=1e-12)
-    for ln, model in zip(rest[1:], ("hca", "fem_linear", "fem_svk"), strict=True):
+    for ln, model in zip(rest[1:], ("hca", "fem_linear", "fem_neo_hookean", "fem_svk"),
+                         strict=True):
         u, F = paper("f5qs", model)
         assert_allclose(ln.get_xdata(), u, rtol=1e-12)
         assert_allclose(ln.get_ydata(), F, rtol=1e-12)
+    # the stopped SVK path ends with a cross at its last state
+    (cross,) = [c for c in ax2.collections if c.get_offsets().shape == (1, 2)]
+    u, F = paper("f5qs", "fem_svk")
+    assert_allclose(cross.get_offsets()[0], [u[-1], F[-1]], rtol=1e-12)
     assert d.provenance["dampings"] == list(DAMPINGS)
+    assert d.provenance["fem_stopped"] == ["fem_svk"]
 
 
 def test_fig5_shows_one_ramp_curve_per_damping_and_the_references(drawing, results):
@@ -457,3 +488,73 @@ def test_heatmap_check_fails_on_a_perturbed_table(results, tmp_path):
     broken = _swap(results, tmp_path, "grid", "model.conductivity", "g1_0.1", "g1_1.0")
     with pytest.raises(AssertionError):
         check_heatmap(_draw_one("heatmap", broken, tmp_path / "out"), broken)
+
+
+# -- large deformation ------------------------------------------------------------------------
+def check_large_deformation(d: Drawn, results: Path) -> None:
+    from paper_figures.large_deformation import CLIP, model_style
+
+    runs = pd.read_csv(results / "large_deformation" / "runs.csv", dtype={"run_id": str})
+    levels = pd.read_csv(results / "large_deformation" / "levels.csv")
+    axes = d.fig.axes
+    assert [ax.get_title(loc="left")[:3] for ax in axes] == [f"({c})" for c in "abcdef"]
+    panels = (("compressive", "displacement"), ("tensile", "displacement"),
+              ("compressive", "force"))
+    for ax, (direction, control) in zip(axes[:3], panels, strict=True):
+        lines = {ln.get_label(): ln for ln in ax.get_lines()}
+        first = runs[runs["load.direction"] == direction].sort_values("run_id").iloc[0]
+        fem_max = 0.0
+        for model in LD_FEM_STIFFNESS:
+            c = _curve(results, "large_deformation", first["run_id"], model)
+            ln = lines[{"fem_linear": "FEM linear", "fem_svk": "FEM SVK",
+                        "fem_neo_hookean": "FEM neo-Hookean"}[model]]
+            assert_allclose(ln.get_xdata(), 100 * c["displacement"] / LD_HEIGHT, rtol=1e-12)
+            assert_allclose(ln.get_ydata(), c["force"], rtol=1e-12)
+            fem_max = max(fem_max, c["force"].max())
+        # the runs of the panel from their ids (synthetic.ld_run_id), not from runs.csv
+        sel = [rid for rid in runs["run_id"] if rid[4:6] == control[0] + direction[0]]
+        for rid in sel:
+            ln = lines[model_style(rid[2], rid[3] == "c")["label"]]
+            c = _curve(results, "large_deformation", rid, "hca")
+            assert_allclose(ln.get_xdata(), 100 * c["displacement"] / LD_HEIGHT, rtol=1e-12)
+            assert_allclose(ln.get_ydata(), c["force"], rtol=1e-12)
+        assert len(lines) == 3 + len(sel)
+        assert ax.get_ylim()[1] == pytest.approx(CLIP * fem_max, rel=1e-12)
+        texts = " ".join(t.get_text() for t in ax.texts)
+        if control == "displacement":  # M stiffens off the axis, and says so
+            assert "off scale" in texts
+            assert "mass-spring M" in texts
+        else:  # at the neo-Hookean forces nothing leaves the axis
+            assert not texts
+    cols = ("force_error", "field_rms", "displacement_error")
+    for ax, col, control in zip(axes[3:], cols, ("displacement", "displacement", "force"),
+                                strict=True):
+        assert ax.get_yscale() == "log"
+        lines = {ln.get_label(): ln for ln in ax.get_lines()}
+        lv = levels[(levels["direction"] == "compressive")]
+        fem = ["fem_linear"] + (["fem_svk"] if control == "displacement" else [])
+        for model in fem:
+            g = lv[lv["model"] == model].dropna(subset=[col])
+            label = {"fem_linear": "FEM linear", "fem_svk": "FEM SVK"}[model]
+            ln = lines[f"{label} (vs neo-Hookean)"]
+            assert_allclose(ln.get_ydata(), np.abs(g[col]), rtol=1e-12)
+            assert_allclose(ln.get_xdata(), 100 * g["compression"], rtol=1e-12)
+        hca = lv[~lv["model"].str.startswith("fem_") & (lv["control"] == control)]
+        for (closure, cal), g in hca.groupby(["model", "calibrated"]):
+            g = g.dropna(subset=[col])
+            ln = lines[model_style(closure, bool(cal))["label"]]
+            assert_allclose(ln.get_ydata(), np.abs(g[col]), rtol=1e-12)
+        assert len(lines) == len(fem) + hca.groupby(["model", "calibrated"]).ngroups
+
+
+def test_large_deformation_draws_every_model_and_its_errors(drawing, results):
+    check_large_deformation(drawing[2]["large_deformation"], results)
+
+
+def test_large_deformation_check_fails_on_a_perturbed_table(results, tmp_path):
+    a, b = ld_run_id("A", False, "displacement", "compressive"), ld_run_id(
+        "A", False, "force", "compressive")
+    broken = _swap(results, tmp_path, "large_deformation", "study.control", a, b)
+    with pytest.raises(AssertionError):
+        check_large_deformation(_draw_one("large_deformation", broken, tmp_path / "out"),
+                                broken)
