@@ -41,6 +41,8 @@ FEM_FIELDS = ("fem_neo_hookean_displacement", "fem_svk_displacement",
               "fem_linear_displacement")
 #: (elev, azim) of the HCA-FEM comparison panels
 COMPARE_VIEW = (20, -60)
+#: the |u| colours of panels (h)-(k) span max |u| / COMPARE_DECADES_RANGE to max |u|
+COMPARE_DECADES_RANGE = 300.0
 
 
 def fem_field(fields: dict) -> tuple[str, object]:
@@ -135,7 +137,9 @@ def _compare_row(fig, grid, data, arrow) -> tuple[str, dict, float]:
         u_hca = f["points"] - f["rest_points"]
         surfaces += [(direction, "HCA", u_hca), (direction, _fem_label(key), u_fem)]
     mags = [np.linalg.norm(u, axis=1) for _, _, u in surfaces]
-    norm = mcolors.Normalize(0.0, max(float(np.max(m)) for m in mags) / style.CM)
+    top = max(float(np.max(m)) for m in mags) / style.CM
+    # log colours: |u| falls by two decades from the contact, a linear scale shows one spot
+    norm = mcolors.LogNorm(top / COMPARE_DECADES_RANGE, top, clip=True)
     rest = data["compressive"][1]["rest_points"]
     factor = min(style.magnification(rest, rest + u) for _, _, u in surfaces)
     sm, compare = None, {}
@@ -153,7 +157,7 @@ def _compare_row(fig, grid, data, arrow) -> tuple[str, dict, float]:
                            arrow)
         compare[f"{letter}"] = {"direction": direction, "model": who, "max_u_cm": umax}
     cb = fig.colorbar(sm, cax=fig.add_subplot(grid[2, 4]))
-    cb.set_label("|u| (cm)" + (f", drawn x {factor:g}" if factor != 1 else ""))
+    cb.set_label("|u| (cm), log scale" + (f", drawn x {factor:g}" if factor != 1 else ""))
     key = fem_field(data["compressive"][1])[0]
     return key, compare, factor
 
