@@ -22,6 +22,8 @@ __all__ = [
     "Superquadric",
     "superquadric_grid",
     "superquadric_trimesh",
+    "SUPERQUADRIC_SPLITS",
+    "PLANE_SPLITS",
     "refinement_level",
     "resolution_for_nodes",
     "plane_grid",
@@ -153,21 +155,26 @@ def superquadric_trimesh(
     shape: Superquadric | None = None,
     n_u: int = 20,
     n_v: int = 20,
-    split: str = "checkerboard",
+    split: str = "delaunay",
     level: int = 0,
 ) -> SurfaceMesh:
     """The triangle net of docs/MODEL.md §7: the ring nodes plus two pole nodes joined by fans.
 
     Nodes ``n-2`` (south pole) and ``n-1`` (north pole) follow the ``n_u * n_v`` ring nodes.
-    ``split="checkerboard"`` alternates the quad diagonals (removes the F2 orientation bias);
-    ``"short"`` takes the shorter one. ``level`` applies that many 1-to-4 subdivisions with
-    radial projection onto the surface (about 400 * 4**level nodes from the 20 x 20 base),
-    which keeps the pole fans' angles instead of thinning them.
+    ``split="delaunay"`` (default) is the checkerboard net made Delaunay by edge flips
+    (``SurfaceMesh.delaunay_flipped``, after the refinements): every cotangent weight is >= 0
+    at rest and the net keeps the checkerboard's mirror symmetries; ``"checkerboard"``
+    alternates the quad diagonals (the paper-literal net, bias-free under F2, with 144 negative
+    weights on the default cushion); ``"short"`` takes the shorter diagonal (Delaunay at rest
+    but one orientation on symmetric cells: it breaks the mirror symmetry). ``level`` applies
+    that many 1-to-4 subdivisions with radial projection onto the surface (about
+    400 * 4**level nodes from the 20 x 20 base), which keeps the pole fans' angles instead of
+    thinning them.
     """
     shape = shape or Superquadric()
     _check_resolution(n_u, n_v)
-    if split not in ("checkerboard", "short"):
-        raise ParameterError(f"split must be 'checkerboard' or 'short', got {split!r}")
+    if split not in SUPERQUADRIC_SPLITS:
+        raise ParameterError(f"split must be one of {SUPERQUADRIC_SPLITS}, got {split!r}")
     if level < 0:
         raise ParameterError(f"level must be >= 0, got {level}")
     rings = _rings(shape, n_u, n_v)
@@ -177,7 +184,7 @@ def superquadric_trimesh(
     i, j = i.ravel(), j.ravel()
     i1 = (i + 1) % n_u
     q = np.stack([j * n_u + i, j * n_u + i1, (j + 1) * n_u + i1, (j + 1) * n_u + i], 1)
-    checker = ((i + j) % 2 == 0) if split == "checkerboard" else None
+    checker = ((i + j) % 2 == 0) if split in ("checkerboard", "delaunay") else None
     tris = _split_quads(q, checker, P)
     s, nth = n_u * n_v, n_u * n_v + 1
     r = np.arange(n_u)
@@ -194,7 +201,15 @@ def superquadric_trimesh(
         inv = np.empty(n, np.int64)
         inv[perm] = np.arange(n)
         mesh = SurfaceMesh(mesh.points[perm], inv[mesh.faces])
+    if split == "delaunay":
+        mesh = mesh.delaunay_flipped()
     return mesh
+
+
+#: quad splits of :func:`superquadric_trimesh` (the first is the default)
+SUPERQUADRIC_SPLITS = ("delaunay", "checkerboard", "short")
+#: quad splits of :func:`plane_trimesh` (right triangles: every split is Delaunay)
+PLANE_SPLITS = ("checkerboard", "diagonal", "delaunay")
 
 
 def refinement_level(level: int) -> tuple[int, int]:
@@ -247,15 +262,17 @@ def plane_trimesh(
     """The Fig. 4 plane as a triangle net on the same nodes as :func:`plane_grid`, normal +z.
 
     ``split="checkerboard"`` alternates diagonals (radially symmetric about the centre node
-    when n_x, n_y are odd); ``"diagonal"`` uses one diagonal everywhere (the biased mesh of F2).
+    when n_x, n_y are odd); ``"diagonal"`` uses one diagonal everywhere (the biased mesh of F2);
+    ``"delaunay"`` is the checkerboard net (its right triangles are Delaunay already: every
+    weight is >= 0, the diagonals' are 0).
     """
-    if split not in ("checkerboard", "diagonal"):
-        raise ParameterError(f"split must be 'checkerboard' or 'diagonal', got {split!r}")
+    if split not in PLANE_SPLITS:
+        raise ParameterError(f"split must be one of {PLANE_SPLITS}, got {split!r}")
     P = _plane_points(n_x, n_y, size)
     i, j = np.meshgrid(np.arange(n_x - 1), np.arange(n_y - 1), indexing="xy")
     i, j = i.ravel(), j.ravel()
     q = np.stack([j * n_x + i, j * n_x + i + 1, (j + 1) * n_x + i + 1, (j + 1) * n_x + i], 1)
-    checker = ((i + j) % 2 == 0) if split == "checkerboard" else np.ones(i.size, bool)
+    checker = ((i + j) % 2 == 0) if split != "diagonal" else np.ones(i.size, bool)
     return SurfaceMesh(P, _split_quads(q, checker, None))
 
 

@@ -328,34 +328,52 @@ class SurfaceMesh(EdgeNet):
         )
         return SurfaceMesh(np.vstack([self.points, mid]), faces)
 
-    def delaunay_flipped(self, max_flips: int | None = None) -> SurfaceMesh:
+    def delaunay_flipped(self, max_rounds: int = 200) -> SurfaceMesh:
         """Lawson edge flips until every interior edge has w_ij >= 0 (docs/MODEL.md §6).
 
         The flips are *extrinsic*: the nodes stay where they are and the new edges are chords
         of the embedded surface, because Eq. 18 needs real edge vectors P_j - P_i. On a flat
         net this is exactly the intrinsic Delaunay triangulation; on a curved one it is the
-        closest embedded equivalent. Setup-time only (a loop over the few flipped edges).
-        Border edges and flips that would create a duplicate edge are left alone.
+        closest embedded equivalent. Each round flips, most negative first, every negative
+        interior edge whose two faces no earlier flip of the round touched, then rebuilds the
+        net once (setup-time: a loop over the round's candidate edges only). Border edges and
+        flips that would create an existing edge are left alone; the result is deterministic.
         """
         faces = np.array(self.faces, copy=True)
-        limit = max_flips if max_flips is not None else 10 * self.n_edges
-        for it in range(limit):
-            mesh = SurfaceMesh(self.points, faces) if it else self
+        mesh = self
+        n = self.n_nodes
+        for _ in range(max_rounds):
             w = mesh.edge_weights()
             ef = mesh.edge_faces
             cand = np.flatnonzero((w < -1e-12) & (ef[:, 1] >= 0))
             if cand.size == 0:
                 return mesh
-            e = cand[np.argmin(w[cand])]
-            i, j = mesh.edges[e]
-            f0, f1 = ef[e]
-            k0 = int(np.setdiff1d(faces[f0], [i, j])[0])
-            k1 = int(np.setdiff1d(faces[f1], [i, j])[0])
-            if np.any((mesh.edges[:, 0] == min(k0, k1)) & (mesh.edges[:, 1] == max(k0, k1))):
+            cand = cand[np.argsort(w[cand], kind="stable")]  # most negative first
+            rank = np.arange(cand.size)
+            f0, f1 = ef[cand, 0], ef[cand, 1]
+            # a candidate flips this round when it is the most negative one on both its faces
+            best = np.full(mesh.n_faces, cand.size)
+            np.minimum.at(best, f0, rank)
+            np.minimum.at(best, f1, rank)
+            ok = (best[f0] == rank) & (best[f1] == rank)
+            i, j = mesh.edges[cand, 0], mesh.edges[cand, 1]
+            F0, F1 = faces[f0], faces[f1]
+            k0 = F0.sum(axis=1) - i - j  # the vertex of f0 off the edge
+            k1 = F1.sum(axis=1) - i - j
+            key = np.minimum(k0, k1) * n + np.maximum(k0, k1)
+            edges = mesh.edges
+            ok &= ~np.isin(key, edges[:, 0] * n + edges[:, 1])
+            sel = np.flatnonzero(ok)
+            _, first = np.unique(key[sel], return_index=True)  # two flips, one new edge
+            sel = np.sort(sel[first])
+            if sel.size == 0:
                 return mesh
-            # orient the two new faces like f0: f0 = (i, j, k0) up to rotation
-            r = int(np.flatnonzero(faces[f0] == k0)[0])
-            a, b = faces[f0][(r + 1) % 3], faces[f0][(r + 2) % 3]  # edge a->b is the flipped one
-            faces[f0] = [k0, a, k1]
-            faces[f1] = [k1, b, k0]
-        raise MeshError(f"delaunay_flipped: no convergence after {limit} flips")
+            # orient the two new faces like f0: f0 = (k0, a, b) up to rotation, a->b flipped
+            F0s, k0s, k1s = F0[sel], k0[sel], k1[sel]
+            r = np.argmax(F0s == k0s[:, None], axis=1)
+            rows = np.arange(sel.size)
+            a, b = F0s[rows, (r + 1) % 3], F0s[rows, (r + 2) % 3]
+            faces[f0[sel]] = np.stack([k0s, a, k1s], 1)
+            faces[f1[sel]] = np.stack([k1s, b, k0s], 1)
+            mesh = SurfaceMesh(self.points, faces.copy())
+        raise MeshError(f"delaunay_flipped: negative weights left after {max_rounds} rounds")

@@ -15,7 +15,9 @@ __all__ = ["ANISOTROPY_FORMS", "WEIGHT_RULES", "BACKENDS", "GRID_FORMS",
            "normalise_conductivity", "check_capacity", "check_areas"]
 
 ANISOTROPY_FORMS = ("isotropic", "conservative", "literal")
-WEIGHT_RULES = ("cotan", "clamped")
+#: Edge-weight rules of triangle nets (docs/MODEL.md §6): signed cotangent weights, clamped
+#: ``max(w, 0)``, or the intrinsic-Delaunay cotangent weights (``heatsim.geometry.intrinsic``).
+WEIGHT_RULES = ("cotan", "clamped", "intrinsic_delaunay")
 BACKENDS = ("numba", "numpy")
 #: Grid-net forms: Eq. 9/10 exactly, or the consistent midpoint-dual variant (conduction).
 GRID_FORMS = ("printed", "midpoint")

@@ -34,6 +34,13 @@ Conductivity forms (``anisotropy``):
 On a rectangular net the conductivity may be given per direction, ``(n, 2)`` columns
 ``(k_u, k_v)`` (Eq. 1); u-couplings use ``k_u``, v-couplings ``k_v``.
 
+Weights of triangle nets (``weights``, docs/MODEL.md §6): ``"cotan"`` (signed, Eq. 11),
+``"clamped"`` (``max(w, 0)``) or ``"intrinsic_delaunay"`` (the cotangent weights of the
+intrinsic Delaunay triangulation, nonnegative on every geometry and equal to cotan on a
+Delaunay net; its couplings are the mesh edges plus the intrinsic edges of the rest geometry,
+``heatsim.geometry.intrinsic``). Negative weights give one MeshQualityWarning per mesh (the
+first assembly that meets them), not one per assembly or per heat solve.
+
 The sparsity pattern is fixed at construction; re-assembly on moved points only recomputes
 the geometric weights and fills ``K.data`` with one ``bincount`` (no loop over nodes or edges).
 """
@@ -41,6 +48,7 @@ the geometric weights and fills ``K.data`` with one ``bincount`` (no loop over n
 from __future__ import annotations
 
 import warnings
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,8 +85,12 @@ __all__ = [
     "dirichlet_partition",
     "normalise_conductivity",
 ]
-def _triangle_couplings(mesh):
-    e = np.asarray(mesh.edges, dtype=np.int64)
+#: meshes that have had their negative-weight warning (one warning per mesh)
+_WARNED_MESHES: weakref.WeakSet = weakref.WeakSet()
+
+
+def _triangle_couplings(mesh, pairs=None):
+    e = np.asarray(mesh.edges if pairs is None else pairs, dtype=np.int64)
     rows = np.concatenate((e[:, 0], e[:, 1]))
     cols = np.concatenate((e[:, 1], e[:, 0]))
     return rows, cols, np.zeros(rows.size, dtype=np.int64)
@@ -113,7 +125,8 @@ class OperatorAssembler:
     mesh : SurfaceMesh or GridMesh
     conductivity : float, ``(n,)`` or on grids ``(n, 2)`` (W/K)
     anisotropy : "isotropic" | "conservative" | "literal"
-    weights : "cotan" (signed cotangent weights) | "clamped" (``max(w, 0)``, triangle nets)
+    weights : "cotan" (signed cotangent weights) | "clamped" (``max(w, 0)``) |
+        "intrinsic_delaunay" (intrinsic-Delaunay weights; triangle nets, module docstring)
     grid_form : "printed" (Eq. 9/10 exactly, default) | "midpoint" (consistent on curved grid
         nets, see the module docstring); ignored on triangle nets
     backend : "numba" (fused one-pass kernels of ``heatsim._compiled.heat``, default) | "numpy"
@@ -141,10 +154,16 @@ class OperatorAssembler:
         self.grid_form = grid_form if self.grid else "printed"
         self.symmetric = anisotropy != "literal" and (not self.grid or grid_form == "midpoint")
         self.k = normalise_conductivity(conductivity, n, anisotropy, self.grid)
+        self._intrinsic = None
         if self.grid:
             r, c, d, self._spacing_idx, self._perp_idx, self._perp_nb = _grid_couplings(mesh)
         else:
-            r, c, d = _triangle_couplings(mesh)
+            if weights == "intrinsic_delaunay":
+                from heatsim.geometry.intrinsic import IntrinsicWeights
+
+                self._intrinsic = IntrinsicWeights(mesh)
+            r, c, d = _triangle_couplings(
+                mesh, None if self._intrinsic is None else self._intrinsic.pairs)
         self.rows, self.cols, self.direction = r, c, d
         kr, kc = self.k[r, d], self.k[c, d]
         if anisotropy == "literal":
@@ -184,7 +203,9 @@ class OperatorAssembler:
                                                   self._perp_idx, self._perp_nb,
                                                   self.grid_form == "midpoint")
             w, area = heat_kernels.tri_geometry(P, self._faces, self._face_edges,
-                                                self.rows.size // 2, self.weights == "clamped")
+                                                mesh.n_edges, self.weights == "clamped")
+            if self._intrinsic is not None:
+                w = self._intrinsic(P)
             return np.concatenate((w, w)), area
         if self.grid:
             S = np.stack(mesh.spacings(P))  # (4, n): dU-, dU+, dV-, dV+ (nan = missing)
@@ -196,6 +217,10 @@ class OperatorAssembler:
                 dual = 0.5 * (dual + pf[self._perp_nb])
             omega = dual / S.reshape(-1)[self._spacing_idx]
             area = perp[0] * perp[1]  # 1/4 (dU- + dU+)(dV- + dV+)
+        elif self._intrinsic is not None:
+            w = self._intrinsic(P)
+            omega = np.concatenate((w, w))
+            area = np.asarray(mesh.control_areas(P), dtype=np.float64)
         else:
             w = np.asarray(mesh.edge_weights(P), dtype=np.float64)
             if self.weights == "clamped":
@@ -249,18 +274,21 @@ class OperatorAssembler:
         return 2.0 * ki * kj / (ki + kj)
 
     def check_weights(self, omega, where="heat operator", stacklevel=3):
-        """Warn (MeshQualityWarning) on negative cotangent weights, naming count and worst edge."""
+        """Count the negative weights; warn (MeshQualityWarning) naming the count and the worst
+        edge, once per mesh (the first call that meets them on that mesh object)."""
         if self.grid or self.weights == "clamped" or omega.size == 0:
             return 0
         w = omega[: omega.size // 2]
         neg = np.flatnonzero(w < -_NEGATIVE_RTOL * np.abs(w).mean())
-        if neg.size:
+        if neg.size and self.mesh not in _WARNED_MESHES:
+            _WARNED_MESHES.add(self.mesh)
             worst = neg[np.argmin(w[neg])]
-            i, j = np.asarray(self.mesh.edges)[worst]
+            i, j = self.rows[worst], self.cols[worst]
             warnings.warn(
                 f"{where}: {neg.size} edge(s) with negative cotangent weight (obtuse triangles); "
                 f"worst edge {worst} ({i}, {j}) w = {w[worst]:.4g}. The maximum principle is "
-                "lost (docs/MODEL.md §5, §6); use weights='clamped' or mesh.delaunay_flipped()",
+                "lost (docs/MODEL.md §5, §6); use weights='clamped' or 'intrinsic_delaunay' "
+                "or mesh.delaunay_flipped() (warned once per mesh)",
                 MeshQualityWarning,
                 stacklevel=stacklevel,
             )
@@ -304,7 +332,8 @@ def heat_operator(mesh, P=None, conductivity=1.0, anisotropy="isotropic", weight
     P : ``(n, 3)`` current points (m); None = the rest points
     conductivity : float, ``(n,)``, or ``(n, 2)`` = (k_u, k_v) on grid nets (W/K)
     anisotropy : "isotropic" (uniform k) | "conservative" (harmonic edge k, F5) | "literal"
-    weights : "cotan" | "clamped"; negative cotangent weights give a MeshQualityWarning
+    weights : "cotan" | "clamped" | "intrinsic_delaunay"; negative cotangent weights give a
+        MeshQualityWarning (once per mesh)
     backend : "numba" | "numpy" (reference path), see OperatorAssembler
     grid_form : "printed" (Eq. 9/10) | "midpoint" (grid nets only), see the module docstring
 

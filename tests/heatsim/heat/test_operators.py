@@ -253,21 +253,94 @@ def test_literal_rows_carry_each_nodes_conductivity_eq10():
 
 # ---------------------------------------------------------------------- mesh quality, errors
 def test_negative_cotangent_weights_warn_and_clamp():
-    m = shapes.superquadric_trimesh()  # the default cushion has obtuse triangles
+    m = shapes.superquadric_trimesh(split="checkerboard")  # the paper-literal net is obtuse
     w = m.edge_weights()
     n_neg = int((w < -1e-10 * np.abs(w).mean()).sum())
-    assert n_neg > 0
+    assert n_neg == 144
     with pytest.warns(MeshQualityWarning, match=f"{n_neg} edge"):
         op = heat_operator(m, None, 1.0)
     assert op.n_negative_weights == n_neg
     with warnings.catch_warnings():
         warnings.simplefilter("error", MeshQualityWarning)
+        again = heat_operator(m, None, 2.0)  # the same mesh: warned once already
         opc = heat_operator(m, None, 1.0, weights="clamped")
         flipped = heat_operator(m.delaunay_flipped(), None, 1.0)
+        default = heat_operator(shapes.superquadric_trimesh(), None, 1.0)
+    assert again.n_negative_weights == n_neg  # still counted
     off = opc.K - sp.diags(opc.K.diagonal())
     assert off.max() <= 0.0
     assert opc.n_negative_weights == 0
     assert flipped.n_negative_weights == 0
+    assert default.n_negative_weights == 0  # the default net is Delaunay
+    with pytest.warns(MeshQualityWarning, match=f"{n_neg} edge"):  # another mesh object warns
+        heat_operator(shapes.superquadric_trimesh(split="checkerboard"), None, 1.0)
+
+
+@pytest.mark.parametrize("mesh", ["cushion", "icosphere"])
+def test_intrinsic_delaunay_equals_cotan_on_a_delaunay_net(mesh):
+    """robust-laplacian's intrinsic Delaunay Laplacian is the cotangent Laplacian where the net
+    is Delaunay already (the default cushion, an icosphere): same pattern, same values."""
+    m = shapes.superquadric_trimesh() if mesh == "cushion" else shapes.sphere_trimesh(3, 0.05)
+    a = heat_operator(m, None, 0.4)
+    b = heat_operator(m, None, 0.4, weights="intrinsic_delaunay")
+    assert b.K.nnz == a.K.nnz
+    scale = np.abs(a.K.data).max()
+    assert np.abs((a.K - b.K).toarray()).max() < 1e-12 * scale
+    assert_allclose(b.area, a.area, rtol=1e-13)
+
+
+def test_intrinsic_delaunay_weights_on_the_checkerboard_net():
+    """The 144 non-Delaunay edges are flipped intrinsically: 144 couplings leave the mesh edges
+    for the opposite vertex pairs; K stays symmetric with zero row sums, off-diagonals <= 0,
+    and equals the cotangent operator of the extrinsically flipped net to 1e-3 (the quads are
+    nearly planar)."""
+    m = shapes.superquadric_trimesh(split="checkerboard")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MeshQualityWarning)
+        op = heat_operator(m, None, 1.0, weights="intrinsic_delaunay")
+    asm = OperatorAssembler(m, 1.0, weights="intrinsic_delaunay")
+    assert asm._intrinsic.n_extra == 144
+    K = op.K.toarray()
+    off = K - np.diag(np.diag(K))
+    assert off.max() <= 0.0
+    assert np.abs(K - K.T).max() < 1e-14
+    assert np.abs(K.sum(axis=1)).max() < 1e-13
+    ref = heat_operator(m.delaunay_flipped(), None, 1.0).K.toarray()
+    assert np.abs(K - ref).max() < 1e-3 * np.abs(ref).max()
+    assert op.n_negative_weights == 0
+
+
+@pytest.mark.parametrize("weights", ["cotan", "intrinsic_delaunay"])
+def test_intrinsic_delaunay_removes_the_maximum_principle_violation(weights):
+    """Checkerboard cushion, heat put in at one end of its most negative edge, explicit steps:
+    the signed cotangent weights push the other end below T0 (the maximum principle fails, by
+    -1e-7 of the peak here); the intrinsic-Delaunay weights never do."""
+    m = shapes.superquadric_trimesh(split="checkerboard")
+    w = m.edge_weights()
+    i = int(m.edges[np.argmin(w), 0])
+    q = np.zeros(m.n_nodes)
+    q[i] = 1.0
+    B = shapes.support_bottom(m)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MeshQualityWarning)
+        ex = make_heat_solve("explicit", m, 0.4, 1.0, B, T0=0.0, weights=weights)
+    T = [ex.advance(None, q, 0.5 * ex.explicit_bound()).copy() for _ in range(5)]
+    low = min(t.min() for t in T) / max(t.max() for t in T)
+    if weights == "cotan":
+        assert low < -1e-9
+    else:
+        assert low >= 0.0
+
+
+def test_intrinsic_delaunay_backends_agree_on_a_deformed_net():
+    m = shapes.superquadric_trimesh(split="checkerboard")
+    P = m.points * np.array([1.0, 1.0, 0.8]) + 1e-3 * np.sin(40 * m.points[:, [1, 2, 0]])
+    a = OperatorAssembler(m, 0.4, weights="intrinsic_delaunay", backend="numba")
+    b = OperatorAssembler(m, 0.4, weights="intrinsic_delaunay", backend="numpy")
+    (da, aa, wa), (db, ab, wb) = a.assemble(P), b.assemble(P)
+    assert_allclose(da, db, rtol=1e-11, atol=1e-14)
+    assert_allclose(aa, ab, rtol=1e-12)
+    assert wa.min() >= 0.0
 
 
 def test_bad_inputs_raise_named_errors():
