@@ -6,6 +6,8 @@ This is the one place that knows both the scene keys (docs/SCENES.md) and the li
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from experiments.calibration.records import calibrated_parameters, load_calibration
@@ -16,6 +18,7 @@ from experiments.scene.schema import AUTO
 
 __all__ = [
     "resolution",
+    "surface_file",
     "build_mesh",
     "build_supports",
     "build_contact",
@@ -26,6 +29,9 @@ __all__ = [
     "build_protocol",
     "build_model",
     "fem_surface",
+    "mesher",
+    "check_mesher",
+    "tetgen_options",
     "build_solid",
     "load_direction",
     "preflight",
@@ -48,6 +54,35 @@ def _superquadric(scene: Scene):
     return Superquadric(a=tuple(scene["geometry.a"]), eps=tuple(scene["geometry.eps"]))
 
 
+def surface_file(scene: Scene) -> Path:
+    """``geometry.file`` resolved against the scene file's folder (the working directory for a
+    scene given as a table); SceneError naming the key when it is empty or not a file."""
+    given = scene["geometry.file"]
+    where = f"{scene.source}: " if scene.source else ""
+    if not given:
+        raise SceneError(f"{where}geometry.file must name a surface file (STL, OBJ, PLY, VTK, "
+                         "VTU) with geometry.shape = 'file', got ''")
+    base = Path(scene.source).resolve().parent if scene.source else Path.cwd()
+    path = (base / given).resolve()
+    if not path.is_file():
+        raise SceneError(f"{where}geometry.file = {given!r}: no such file {path}")
+    return path
+
+
+def _file_mesh(scene: Scene):
+    """The closed surface of ``geometry.file`` (heatsim.geometry.files.read_surface)."""
+    from heatsim.geometry.files import read_surface
+
+    if scene["geometry.mesh"] != "triangle":
+        raise SceneError(f"{scene.source or scene.name}: geometry.mesh must be 'triangle' for "
+                         "geometry.shape = 'file', got 'grid'")
+    remesh = scene["geometry.remesh"]
+    return read_surface(surface_file(scene), scale=scene["geometry.scale"],
+                        repair=tuple(scene["geometry.repair"]),
+                        merge_tol=scene["geometry.merge_tolerance"], closed=True,
+                        remesh=remesh if remesh > 0 else None)
+
+
 def build_mesh(scene: Scene):
     """The HCA surface net: GridMesh (Eq. 9/10) or SurfaceMesh (Eq. 11/12), docs/MODEL.md §7."""
     from heatsim.geometry import shapes
@@ -55,13 +90,15 @@ def build_mesh(scene: Scene):
     shape, kind = scene["geometry.shape"], scene["geometry.mesh"]
     n_u, n_v = resolution(scene)
     split = scene["geometry.split"]
+    if shape == "file":
+        return _file_mesh(scene)
     if shape == "superquadric":
         sq = _superquadric(scene)
         if kind == "grid":
             return shapes.superquadric_grid(sq, n_u=n_u, n_v=n_v)
         if split == "diagonal":
-            raise SceneError("geometry.split = 'diagonal' is for planes; use 'checkerboard' or "
-                             "'short' on a superquadric")
+            raise SceneError("geometry.split = 'diagonal' is for planes; use 'delaunay', "
+                             "'checkerboard' or 'short' on a superquadric")
         return shapes.superquadric_trimesh(sq, n_u=n_u, n_v=n_v, split=split)
     if shape == "plane":
         size = tuple(scene["geometry.size"])
@@ -83,6 +120,18 @@ def build_supports(scene: Scene, mesh) -> np.ndarray:
         nodes = support_bottom(mesh, scene["supports.fraction"])
     elif kind == "border":
         nodes = np.asarray(mesh.boundary_nodes)
+    elif kind == "box":
+        lo, hi = np.asarray(scene["supports.box.lo"]), np.asarray(scene["supports.box.hi"])
+        if not (lo <= hi).all():
+            k = int(np.flatnonzero(lo > hi)[0])
+            raise SceneError(f"supports.box.lo must be <= supports.box.hi in every component; "
+                             f"component {k}: lo = {lo[k]:g} > hi = {hi[k]:g} (m)")
+        X = np.asarray(mesh.points)
+        nodes = np.flatnonzero(np.all((X >= lo) & (X <= hi), axis=1))
+        if nodes.size == 0:
+            raise SceneError(f"supports.box holds no node: lo = {lo.tolist()}, hi = "
+                             f"{hi.tolist()} (m); the body spans {X.min(axis=0).tolist()} to "
+                             f"{X.max(axis=0).tolist()}")
     else:
         nodes = np.asarray(scene["supports.nodes"], dtype=np.int64)
         if nodes.max() >= mesh.n_nodes:
@@ -231,6 +280,10 @@ def fem_surface(scene: Scene, mesh):
 
     if isinstance(mesh, SurfaceMesh):
         surf = mesh
+    elif scene["geometry.shape"] == "superquadric" and scene["geometry.split"] != "diagonal":
+        n_u, n_v = resolution(scene)
+        surf = shapes.superquadric_trimesh(_superquadric(scene), n_u=n_u, n_v=n_v,
+                                           split=scene["geometry.split"])
     elif scene["geometry.shape"] == "superquadric":
         n_u, n_v = resolution(scene)
         surf = shapes.superquadric_trimesh(_superquadric(scene), n_u=n_u, n_v=n_v)
@@ -244,15 +297,58 @@ def fem_surface(scene: Scene, mesh):
     return surf
 
 
-def build_solid(scene: Scene, surf):
-    """Conforming tetrahedral solid: radial layers (closed bodies) or an extruded plate."""
-    from reference_fem.solid import extruded_plate, radial_solid
-
+def mesher(scene: Scene) -> str:
+    """The solid filler of the scene: 'plate' (planes), else ``references.mesher`` with
+    'auto' = 'tetgen' for file bodies and 'radial' for the built-in shapes (docs/FEM.md §3)."""
     if scene["geometry.shape"] == "plane":
+        return "plate"
+    m = scene["references.mesher"]
+    if m == "auto":
+        return "tetgen" if scene["geometry.shape"] == "file" else "radial"
+    return m
+
+
+def check_mesher(scene: Scene, surf) -> None:
+    """SceneError when the radial filler is asked for a surface that is not star-shaped about
+    its volume centroid (the radial layers would invert), naming the faces and the fix."""
+    from heatsim.geometry.repair import star_violations
+
+    if mesher(scene) != "radial" or not scene["references.models"]:
+        return
+    c, bad = star_violations(surf)
+    if bad.size:
+        raise SceneError(
+            f"{scene.source or scene.name}: references.mesher = 'radial' needs a body that is "
+            f"star-shaped about its centroid ({', '.join(f'{x:.4g}' for x in c)}) m; "
+            f"{bad.size} face(s) turn away from it, the first face {int(bad[0])}; use "
+            "references.mesher = 'tetgen'")
+
+
+def tetgen_options(scene: Scene, surf) -> dict:
+    """TetGen options of the scene: ``max_volume`` of a regular tetrahedron with edge
+    ``references.tet_size`` x the mean surface edge length, ``min_ratio``, ``min_dihedral``."""
+    edge = scene["references.tet_size"] * surf.mean_edge_length()
+    dih = scene["references.min_dihedral"]
+    return {"max_volume": edge**3 / (6.0 * np.sqrt(2.0)),
+            "min_ratio": scene["references.min_ratio"],
+            "min_dihedral": dih if dih > 0 else None}
+
+
+def build_solid(scene: Scene, surf):
+    """Conforming tetrahedral solid: an extruded plate (planes), radial layers (star-shaped
+    bodies) or TetGen (any closed surface), by :func:`mesher`."""
+    from reference_fem.meshing import build_solid as fill
+    from reference_fem.solid import extruded_plate
+
+    kind = mesher(scene)
+    if kind == "plate":
         return extruded_plate(surf, scene["references.plate_thickness"],
                               n_layers=max(2, scene["references.n_layers"]))
-    return radial_solid(surf, n_layers=scene["references.n_layers"],
-                        grading=scene["references.grading"])
+    if kind == "tetgen":
+        return fill(surf, "tetgen", **tetgen_options(scene, surf))
+    check_mesher(scene, surf)
+    return fill(surf, "radial", n_layers=scene["references.n_layers"],
+                grading=scene["references.grading"])
 
 
 def preflight(scene: Scene, pending: dict | None = None) -> None:
@@ -263,6 +359,7 @@ def preflight(scene: Scene, pending: dict | None = None) -> None:
     scene will write; a scene naming one is checked against its closure instead of the file.
     """
     from heatsim.errors import HeatsimError
+    from heatsim.geometry.surface import SurfaceMesh
 
     name = scene["model.calibration"]
     record = None
@@ -276,6 +373,8 @@ def preflight(scene: Scene, pending: dict | None = None) -> None:
         build_parameters(scene, mesh, record)
         build_options(scene)
         build_protocol(scene)
+        if isinstance(mesh, SurfaceMesh) and mesh.is_closed:
+            check_mesher(scene, mesh)
     except SceneError:
         raise
     except HeatsimError as exc:

@@ -2,7 +2,7 @@
 
 :func:`fem_problem` builds, from a scene and its surface net, the FEM surface (the net refined
 ``references.level`` times; its first nodes are the net's nodes), the conforming solid
-(radial layers or an extruded plate), the supports, the contact patch (``contact.radius``),
+(radial layers, TetGen or an extruded plate, experiments.run.build.mesher), the supports, the contact patch (``contact.radius``),
 the material and the load at ``load.peak`` (a traction for force control, the patch moved for
 displacement control). :func:`solve` solves it (``"linear"`` or ``"svk"`` with
 ``references.svk_steps`` load steps), through the FEM cache of the current run context
@@ -17,17 +17,24 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from experiments.run import fem_cache
-from experiments.run.build import build_solid, build_supports, fem_surface, load_direction
+from experiments.run.build import (
+    build_solid,
+    build_supports,
+    fem_surface,
+    load_direction,
+    mesher,
+)
 from experiments.run.context import current
 from experiments.run.metrics import interpolate_on_surface
 from experiments.scene.scene import Scene
 
-__all__ = ["FEM_KINDS", "FEMProblem", "fem_problem", "solve", "surface_field",
+__all__ = ["FEM_KINDS", "FEMProblem", "fem_problem", "solve", "surface_field", "solid_quality",
+           "QUALITY_KEYS",
            "run_reference", "prefactored_solve_time"]
 
 #: solve kinds of :func:`solve` (the curve models are ``fem_<kind>``)
@@ -42,7 +49,8 @@ class FEMProblem:
     supports : (k,) surface node ids; patch : reference_fem.ContactPatch; material,
     load : reference_fem Material and ForceLoad / DisplacementLoad; order : 1 or 2;
     svk_steps : SVK load steps; contact : the contact node on the FEM surface;
-    mesh_time : seconds spent building the solid.
+    mesh_time : seconds spent building the solid; quality : for a TetGen solid, its
+    tetrahedron quality (:func:`solid_quality`), else an empty dict.
     """
 
     surface: object
@@ -55,6 +63,20 @@ class FEMProblem:
     svk_steps: int
     contact: int
     mesh_time: float = field(default=0.0, compare=False)
+    quality: dict = field(default_factory=dict, compare=False)
+
+
+#: the quality_report entries a TetGen solid reports in the run's metrics (docs/FEM.md §3)
+QUALITY_KEYS = ("n_nodes", "n_tets", "min_dihedral_deg", "p01_min_dihedral_deg",
+                "max_aspect_ratio", "median_aspect_ratio", "n_dihedral_below_5deg")
+
+
+def solid_quality(solid) -> dict:
+    """``{mesh_<key>: value}`` of reference_fem.quality_report for :data:`QUALITY_KEYS`."""
+    from reference_fem.quality import quality_report
+
+    q = quality_report(solid)
+    return {f"mesh_{k}": q[k] for k in QUALITY_KEYS}
 
 
 def fem_problem(scene: Scene, mesh, contact: int) -> FEMProblem:
@@ -68,6 +90,7 @@ def fem_problem(scene: Scene, mesh, contact: int) -> FEMProblem:
     t0 = time.perf_counter()
     solid = build_solid(scene, surf)
     mesh_time = time.perf_counter() - t0
+    quality = solid_quality(solid) if mesher(scene) == "tetgen" else {}
     supports = build_supports(scene, surf)
     c_fem = contact if isinstance(mesh, SurfaceMesh) else int(
         surf.nearest_node(mesh.points[contact]))
@@ -78,7 +101,7 @@ def fem_problem(scene: Scene, mesh, contact: int) -> FEMProblem:
     load = ForceLoad(vector) if scene["load.control"] == "force" else DisplacementLoad(vector)
     return FEMProblem(surf, solid, supports, patch, material, load,
                       scene["references.order"], scene["references.svk_steps"], c_fem,
-                      mesh_time)
+                      mesh_time, quality)
 
 
 def _solve_now(problem: FEMProblem, kind: str):
@@ -130,9 +153,12 @@ def surface_field(problem: FEMProblem, mesh, res) -> np.ndarray:
 
 def run_reference(scene: Scene, kind: str, mesh, contact: int):
     """Solve one FEM reference of ``scene`` ('linear' or 'svk'); (FEMResult, FEM surface,
-    u_ref (n, 3) on the nodes of ``mesh``)."""
+    u_ref (n, 3) on the nodes of ``mesh``). A TetGen solid's quality (:func:`solid_quality`)
+    is in ``FEMResult.info["mesh_quality"]``."""
     problem = fem_problem(scene, mesh, contact)
     res = solve(problem, kind)
+    if problem.quality:
+        res = replace(res, info={**res.info, "mesh_quality": dict(problem.quality)})
     return res, problem.surface, surface_field(problem, mesh, res)
 
 

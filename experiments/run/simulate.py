@@ -134,6 +134,8 @@ def simulate_scene(scene: Scene) -> RunResult:
                 f"metric.{key}.nonlinearity": M.nonlinearity_index(fd, ff),
                 f"metric.{key}.newton_iterations": int(np.sum(res.newton_iterations)),
             })
+            row.update({f"metric.{key}.{k}": v
+                        for k, v in res.info.get("mesh_quality", {}).items()})
             lf = np.asarray(getattr(res, "load_factors", np.linspace(0, 1, len(fd))))
             curves.append(pd.DataFrame({"model": key, "time": lf * t_cmp, "force": ff,
                                         "displacement": fd}))

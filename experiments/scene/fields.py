@@ -95,8 +95,24 @@ FIELDS = [
        "'seed': cm, kgf, m = 1, a = 1, T0 = 0, k = 0.4, damping = 10 as defaults.",
        choices=("none", "seed"), spec="§8.1-3"),
     # -- geometry -------------------------------------------------------------------------
-    _f("geometry.shape", "choice", "superquadric", "Body shape.",
-       choices=("superquadric", "plane", "sphere"), spec="§7"),
+    _f("geometry.shape", "choice", "superquadric", "Body shape ('file': a closed surface "
+       "read from geometry.file).", choices=("superquadric", "plane", "sphere", "file"),
+       spec="§7"),
+    _f("geometry.file", "str", "", "'file': the surface file (STL, OBJ, PLY, VTK, VTU; "
+       "triangles only), relative to the scene file.", spec="§7", hashed_at_default=False),
+    _f("geometry.scale", "float", 1.0, "'file': factor from the file's units to metres "
+       "(whatever units.length is).", lo=0.0, open_lo=True, spec="§7",
+       hashed_at_default=False),
+    _f("geometry.repair", "strs", [], "'file': explicit repairs, applied in this order: "
+       "merge_duplicates (nodes closer than geometry.merge_tolerance), orient (consistent, "
+       "outward); [] = refuse a defective file, naming the defect.",
+       choices=("merge_duplicates", "orient"), spec="§6", hashed_at_default=False),
+    _f("geometry.merge_tolerance", "float", 1e-6, "'file': merge distance of the "
+       "merge_duplicates repair, as a fraction of the bounding-box diagonal.", lo=0.0,
+       hi=0.01, spec="§6", hashed_at_default=False),
+    _f("geometry.remesh", "float", 0.0, "'file': target edge length of an isotropic "
+       "remeshing (gpytoolbox remesh_botsch, the optional extra heatsim[remesh]); 0 = keep "
+       "the file's triangles.", dim="length", lo=0.0, spec="§7", hashed_at_default=False),
     _f("geometry.mesh", "choice", "triangle", "Surface net: rectangular u-v grid (Eq. 9/10) "
        "or triangle net (Eq. 11/12).", choices=("grid", "triangle"), spec="§2, §7"),
     _f("geometry.a", "floats", [0.05, 0.05, 0.04], "Superquadric semi-axes a1, a2, a3.",
@@ -112,9 +128,11 @@ FIELDS = [
     _f("geometry.size", "floats", [0.1, 0.1], "Plane side lengths (x, y).", dim="length",
        size=2, lo=0.0, open_lo=True, spec="§7"),
     _f("geometry.radius", "float", 0.05, "Sphere radius.", dim="length", lo=0.0, open_lo=True),
-    _f("geometry.split", "choice", "checkerboard", "Quad split of triangle nets "
-       "(checkerboard removes the F2 orientation bias).",
-       choices=("checkerboard", "short", "diagonal"), spec="§7, §8.15"),
+    _f("geometry.split", "choice", "delaunay", "Quad split of triangle nets: delaunay (the "
+       "checkerboard net made Delaunay by edge flips: no negative weight at rest), "
+       "checkerboard (paper-literal; removes the F2 orientation bias), short, diagonal "
+       "(planes).", choices=("delaunay", "checkerboard", "short", "diagonal"),
+       spec="§7, §8.15"),
     # -- material -------------------------------------------------------------------------
     _f("material.E", "float", 5000.0, "Young's modulus (Hooke source S_H, punch stiffness "
        "K_H, FEM).", dim="modulus", lo=0.0, open_lo=True, spec="§4 A"),
@@ -125,11 +143,16 @@ FIELDS = [
        open_lo=True, spec="§8.2"),
     # -- supports / contact ---------------------------------------------------------------
     _f("supports.kind", "choice", "bottom", "Dirichlet and pinned node set B: bottom rings, "
-       "open border (plane), or explicit nodes.", choices=("bottom", "border", "nodes"),
-       spec="§7, §8.18"),
+       "open border (plane), explicit nodes, or the nodes in an axis-aligned box.",
+       choices=("bottom", "border", "nodes", "box"), spec="§7, §8.18"),
     _f("supports.fraction", "float", 0.3, "'bottom': nodes with z <= zmin + fraction * height.",
        lo=0.0, hi=1.0, open_lo=True, open_hi=True, spec="§7"),
     _f("supports.nodes", "ints", [], "'nodes': the support node ids.", lo=0),
+    _f("supports.box.lo", "floats", [0.0, 0.0, 0.0], "'box': lower corner (x, y, z) of the "
+       "box; the supports are the nodes with lo <= x <= hi.", dim="length", size=3,
+       spec="§7", hashed_at_default=False),
+    _f("supports.box.hi", "floats", [0.0, 0.0, 0.0], "'box': upper corner (x, y, z) of the "
+       "box.", dim="length", size=3, spec="§7", hashed_at_default=False),
     _f("contact.kind", "choice", "top", "Contact node c: top pole, centre (plane), an explicit "
        "node, or the node nearest a point.", choices=("top", "centre", "node", "point"),
        spec="§7"),
@@ -224,6 +247,19 @@ FIELDS = [
     _f("references.order", "int", 1, "FEM element order (P1 or P2 tetrahedra).", lo=1, hi=2),
     _f("references.level", "int", 0, "FEM surface refinement level (1-to-4 splits; the HCA "
        "nodes stay the first nodes).", lo=0, hi=4),
+    _f("references.mesher", "choice", "auto", "Tetrahedral filler of closed bodies: radial "
+       "layers (star-shaped bodies only) or TetGen (any closed surface, its nodes kept); "
+       "'auto' = tetgen for geometry.shape = 'file', radial otherwise (planes are extruded).",
+       choices=("auto", "radial", "tetgen"), spec="docs/FEM.md §3", hashed_at_default=False),
+    _f("references.tet_size", "float", 1.0, "TetGen: largest tetrahedron volume = that of a "
+       "regular tetrahedron with this edge length relative to the surface's mean edge "
+       "length.", lo=0.0, open_lo=True, spec="docs/FEM.md §3", hashed_at_default=False),
+    _f("references.min_ratio", "float", 1.5, "TetGen: radius-edge ratio bound of its "
+       "quality refinement (switch q).", lo=1.0, spec="docs/FEM.md §3",
+       hashed_at_default=False),
+    _f("references.min_dihedral", "float", 0.0, "TetGen: minimum dihedral angle bound "
+       "(degrees) of its quality refinement (0 = none).", lo=0.0, hi=70.0, open_hi=True,
+       spec="docs/FEM.md §3", hashed_at_default=False),
     _f("references.n_layers", "int", 3, "Radial layers (star-shaped bodies) or plate layers.",
        lo=1, hi=50),
     _f("references.grading", "float", 1.0, "Radial layer grading of closed bodies (1 = "

@@ -314,7 +314,7 @@ def test_intrinsic_delaunay_weights_on_the_checkerboard_net():
 def test_intrinsic_delaunay_removes_the_maximum_principle_violation(weights):
     """Checkerboard cushion, heat put in at one end of its most negative edge, explicit steps:
     the signed cotangent weights push the other end below T0 (the maximum principle fails, by
-    -1e-7 of the peak here); the intrinsic-Delaunay weights never do."""
+    0.3 % of the peak here); the intrinsic-Delaunay weights never do."""
     m = shapes.superquadric_trimesh(split="checkerboard")
     w = m.edge_weights()
     i = int(m.edges[np.argmin(w), 0])
