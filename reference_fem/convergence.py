@@ -146,11 +146,11 @@ def superquadric_study(
         level, n_layers, order = cfg[:3]
         grading = cfg[3] if len(cfg) > 3 else 1.0
         if level not in surfaces:
-            surfaces[level] = superquadric_trimesh(level=level)
+            surfaces[level] = superquadric_trimesh(level=level, split="checkerboard")
         s = surfaces[level]
         top = top_node(s)
         if radius is None:
-            base = surfaces.get(0) or superquadric_trimesh(level=0)
+            base = surfaces.get(0) or superquadric_trimesh(level=0, split="checkerboard")
             p0 = contact_patch(base, top_node(base))
             offsets = base.points[p0.nodes] - base.points[p0.node]
             radius = float(np.linalg.norm(offsets, axis=1).max())

@@ -166,3 +166,36 @@ def test_python_api_nan_point_is_a_mesh_error_naming_the_node():
     P[7, 1] = np.nan
     with pytest.raises(MeshError, match=r"node 7 has a non-finite coordinate"):
         SurfaceMesh(P, m.faces)
+
+
+_CUBE_P = "\n".join(f"v {x} {y} {z}" for x in (0, 1) for y in (0, 1) for z in (0, 1))
+FILE_CASES = {  # name -> (file name, file text, regex the one line must match)
+    "quad_cells": ("q.obj", _CUBE_P + "\nf 1 2 4 3\nf 5 6 8\n",
+                   r"q\.obj: has 1 quad cell\(s\); only triangles are read"),
+    "open_surface": ("open.obj", _CUBE_P + "\nf 1 2 4\nf 1 4 3\n",
+                     r"open\.obj: the surface is open: 4 border edge\(s\), the first \(\d+, \d+\)"),
+    "not_a_mesh": ("junk.stl", "this is not an STL file\n", r"junk\.stl: cannot read as STL"),
+    "missing_file": ("absent.stl", None, r"geometry\.file = 'absent\.stl': no such file"),
+    "non_manifold": ("fin.obj", _CUBE_P + "\nf 1 2 4\nf 1 4 3\nf 1 5 2\nf 1 2 6\n",
+                     r"fin\.obj: edge \d+ \(0, 1\) is non-manifold: shared by 3 faces"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(FILE_CASES))
+def test_bad_surface_file_exits_two_with_one_line_and_writes_nothing(case, tmp_path, capsys):
+    from experiments.catalogue import SHIPPED_SCENES
+
+    name, text, pattern = FILE_CASES[case]
+    if text is not None:
+        (tmp_path / name).write_text(text)
+    scene = (SHIPPED_SCENES / "validation_kidney.toml").read_text().replace(
+        "../meshes/kidney.stl", name)
+    p = tmp_path / "bad.toml"
+    p.write_text(scene)
+    before = sorted(q.name for q in tmp_path.iterdir())
+    out = tmp_path / "out"
+    assert main(["run", str(p), "--out", str(out), "--no-progress"]) == 2
+    line = _one_line(capsys)
+    assert re.search(pattern, line), line
+    assert not out.exists()
+    assert sorted(q.name for q in tmp_path.iterdir()) == before

@@ -24,7 +24,7 @@ from tests.conftest import MAT
 
 @pytest.fixture(scope="module")
 def blob():
-    surface = superquadric_trimesh(n_u=10, n_v=10)
+    surface = superquadric_trimesh(n_u=10, n_v=10, split="checkerboard")
     return radial_solid(surface, n_layers=2), support_bottom(surface), top_node(surface)
 
 

@@ -108,9 +108,10 @@ def test_component_without_support_is_refused_by_the_model():
 
 
 def test_obtuse_triangles_warn_and_the_model_stays_finite():
-    """The default cushion has negative cotangent weights: a MeshQualityWarning naming the
-    count, and a finite, pinned result; clamped weights run without a warning."""
-    m = shapes.superquadric_trimesh(n_u=10, n_v=10)
+    """The checkerboard cushion has negative cotangent weights: a MeshQualityWarning naming
+    the count, and a finite, pinned result; clamped weights run without a warning, and so does
+    the default (Delaunay) net."""
+    m = shapes.superquadric_trimesh(n_u=10, n_v=10, split="checkerboard")
     w = m.edge_weights()
     n_neg = int((w < -1e-10 * np.abs(w).mean()).sum())
     assert n_neg > 0
@@ -126,6 +127,9 @@ def test_obtuse_triangles_warn_and_the_model_stays_finite():
         warnings.simplefilter("error", MeshQualityWarning)
         HeatAnalogyModel(m, sup, top, PARAMS, ModelOptions(geometry="rest",
                                                             heat_options={"weights": "clamped"}))
+        d = shapes.superquadric_trimesh(n_u=10, n_v=10)
+        HeatAnalogyModel(d, shapes.support_bottom(d), shapes.top_node(d), PARAMS,
+                         ModelOptions(geometry="rest"))
 
 
 def test_very_fine_mesh_explicit_heat_step_collapses_and_the_substeps_follow():
