@@ -193,8 +193,10 @@ FIELDS = [
     _f("model.anisotropy", "choice", "conservative", "Anisotropy form (matters only with a "
        "conductivity_map): conservative (harmonic-mean edge k, div(k grad T)) or literal "
        "laplacian(k T).", choices=("conservative", "literal"), spec="§4 table, §3 F5, §8.12"),
-    _f("model.weights", "choice", "cotan", "Edge weights of triangle nets: cotan, or clamped "
-       "w+.", choices=("cotan", "clamped"), spec="§6"),
+    _f("model.weights", "choice", "cotan", "Edge weights of triangle nets: cotan, clamped "
+       "w+, or intrinsic_delaunay (the cotangent weights of the intrinsic Delaunay "
+       "triangulation: >= 0 on every geometry, cotan on a Delaunay net).",
+       choices=("cotan", "clamped", "intrinsic_delaunay"), spec="§6"),
     _f("model.source", "choice", "hooke", "Source law.",
        choices=("hooke", "self_consistent", "energy"), spec="§4 table, §8.7, §8.9"),
     _f("model.sign", "choice", "work", "Source sign: work (q >= 0) or literal (tension is a "

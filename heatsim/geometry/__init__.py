@@ -1,5 +1,7 @@
 """Surface nets and the seed paper's shapes: the only wing of heatsim that reference_fem uses."""
 
+from heatsim.geometry.bodies import kidney_surface, torus_surface
+from heatsim.geometry.files import read_surface
 from heatsim.geometry.grid import GridMesh
 from heatsim.geometry.shapes import (
     Superquadric,
@@ -30,4 +32,7 @@ __all__ = [
     "support_bottom",
     "top_node",
     "centre_node",
+    "read_surface",
+    "kidney_surface",
+    "torus_surface",
 ]

@@ -40,7 +40,7 @@ SURFACE_FORMATS = {".stl": "stl", ".obj": "obj", ".ply": "ply", ".vtk": "vtk", "
 
 #: SurfaceMesh messages -> the repair that removes the defect
 _HINTS = (("coincident", "merge_duplicates"), ("inconsistent orientation", "orient"),
-          ("is duplicated", "merge_duplicates"))
+          ("is duplicated", "merge_duplicates"), ("repeats a node", "merge_duplicates"))
 
 
 def read_triangles(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
@@ -56,7 +56,8 @@ def read_triangles(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     if not path.is_file():
         raise MeshError(f"{path}: surface file not found")
     try:
-        m = meshio.read(path, file_format=fmt)
+        with np.errstate(over="ignore"):  # meshio's STL sniffing reads text as a count
+            m = meshio.read(path, file_format=fmt)
     except Exception as exc:  # meshio raises many kinds (ReadError, ValueError, KeyError)
         text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise MeshError(f"{path}: cannot read as {fmt.upper()}: {text}") from exc
@@ -146,7 +147,8 @@ def write_stl(path: str | os.PathLike, points, faces, header: str = "heatsim") -
     F = np.asarray(faces, dtype=np.int64)
     tri = P[F].astype(np.float32)
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]).astype(np.float64)
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    nn = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.divide(n, nn, out=np.zeros_like(n), where=nn > 0)  # a degenerate facet: 0
     rec = np.zeros(len(F), dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")])
     rec["n"] = n.astype(np.float32)
     rec["v"] = tri

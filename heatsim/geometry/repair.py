@@ -62,14 +62,14 @@ def merge_duplicates(points, faces, tol: float = DEFAULT_MERGE_TOL):
     pairs = cKDTree(P).query_pairs(tol * diag, output_type="ndarray") if diag > 0 else \
         np.array([[i, 0] for i in range(1, len(P))], dtype=np.int64).reshape(-1, 2)
     n = len(P)
-    if len(pairs) == 0:
-        return P, F, 0, 0
-    g = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, label = connected_components(g, directed=False)
-    # the representative of each group is its smallest node index
-    rep = np.full(label.max() + 1, n, dtype=np.int64)
-    np.minimum.at(rep, label, np.arange(n))
-    target = rep[label]
+    target = np.arange(n)
+    if len(pairs):
+        g = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+        _, label = connected_components(g, directed=False)
+        # the representative of each group is its smallest node index
+        rep = np.full(label.max() + 1, n, dtype=np.int64)
+        np.minimum.at(rep, label, np.arange(n))
+        target = rep[label]
     F2 = target[F]
     keep = (F2[:, 0] != F2[:, 1]) & (F2[:, 1] != F2[:, 2]) & (F2[:, 0] != F2[:, 2])
     F2 = F2[keep]

@@ -195,3 +195,20 @@ def test_remesh_without_gpytoolbox_is_a_clear_error(tmp_path, monkeypatch):
     with pytest.raises(ParameterError, match=r"remesh needs the optional package gpytoolbox "
                                              r"\(pip install 'heatsim\[remesh\]'"):
         read_surface(p, remesh=0.01)
+
+
+def test_collapsed_face_is_named_and_removed_by_merge(tmp_path):
+    """An STL facet with two equal corners: meshio merges them into one node, so the face
+    repeats a node; merge_duplicates removes the collapsed face."""
+    m = _cushion()
+    F = np.vstack([m.faces, [[0, 0, 1]]])
+    p = tmp_path / "collapsed.stl"
+    write_stl(p, m.points, F[:-1])
+    data = bytearray(p.read_bytes())
+    extra = write_stl(tmp_path / "one.stl", m.points, F[-1:])[84:]
+    data[80:84] = np.uint32(len(F)).tobytes()
+    p.write_bytes(bytes(data) + extra)
+    with pytest.raises(MeshError, match=r"collapsed\.stl: face \d+ repeats a node.*"
+                                        r"\(repair 'merge_duplicates' would fix it\)"):
+        read_surface(p)
+    assert read_surface(p, repair=["merge_duplicates"]).n_faces == m.n_faces

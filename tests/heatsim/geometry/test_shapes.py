@@ -55,7 +55,9 @@ def test_paper_resolutions():
 def test_refined_superquadric_keeps_poles_last_and_reaches_200k_nodes():
     r = resolution_for_nodes(200_000)
     assert r["n_u"] <= 80
-    m = superquadric_trimesh(**r)
+    # the checkerboard net: the default's Delaunay flips move no node and cost 2.5 s per
+    # rebuild of a 100k-node net (test_default_net_is_delaunay_and_mirror_symmetric covers them)
+    m = superquadric_trimesh(**r, split="checkerboard")
     assert m.n_nodes >= 150_000
     assert top_node(m) == m.n_nodes - 1
     assert_allclose(Superquadric().inside_outside(m.points), 1.0, rtol=1e-9)
@@ -103,3 +105,22 @@ def test_checkerboard_plane_is_symmetric_about_the_centre():
 def test_bad_shape_parameters(call, match):
     with pytest.raises(ParameterError, match=match):
         call()
+
+
+def test_default_net_is_delaunay_and_mirror_symmetric():
+    """split='delaunay' (default): no negative cotangent weight at rest, the checkerboard's
+    mirror symmetry x -> -x kept (the short split breaks it), poles last, 144 edges flipped."""
+    from scipy.spatial import cKDTree
+
+    m = superquadric_trimesh()
+    c = superquadric_trimesh(split="checkerboard")
+    assert m.edge_weights().min() > -1e-12
+    assert (c.edge_weights() < -1e-10).sum() == 144
+    assert len(set(map(tuple, c.edges.tolist())) - set(map(tuple, m.edges.tolist()))) == 144
+    assert top_node(m) == m.n_nodes - 1
+    for mesh, symmetric in ((m, True), (superquadric_trimesh(split="short"), False)):
+        mirror = cKDTree(mesh.points).query(mesh.points * [-1.0, 1.0, 1.0])[1]
+        e = {tuple(sorted(x)) for x in mirror[mesh.edges].tolist()}
+        assert (e == set(map(tuple, mesh.edges.tolist()))) == symmetric
+    m1 = superquadric_trimesh(level=1)
+    assert m1.edge_weights().min() > -1e-12 and top_node(m1) == m1.n_nodes - 1
