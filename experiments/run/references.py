@@ -2,7 +2,8 @@
 
 :func:`fem_problem` builds, from a scene and its surface net, the FEM surface (the net refined
 ``references.level`` times; its first nodes are the net's nodes), the conforming solid
-(radial layers, TetGen or an extruded plate, experiments.run.build.mesher), the supports, the contact patch (``contact.radius``),
+(radial layers, TetGen or an extruded plate: experiments.run.build.mesher), the
+supports, the contact patch (``contact.radius``),
 the material and the load at ``load.peak`` (a traction for force control, the patch moved for
 displacement control). :func:`solve` solves it (``"linear"`` or ``"svk"`` with
 ``references.svk_steps`` load steps), through the FEM cache of the current run context

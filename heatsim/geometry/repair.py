@@ -115,7 +115,8 @@ def orient_faces(points, faces) -> tuple[np.ndarray, int]:
         root = int(np.flatnonzero(label == c)[0])
         order, pred = breadth_first_order(g, root, directed=False, return_predecessors=True)
         rel = np.asarray(g[order[1:], pred[order[1:]]]).ravel() == 2.0  # 2: same direction
-        for f, p, r in zip(order[1:].tolist(), pred[order[1:]].tolist(), rel.tolist()):
+        for f, p, r in zip(order[1:].tolist(), pred[order[1:]].tolist(), rel.tolist(),
+                           strict=True):
             flip[f] = flip[p] ^ r
     F[flip] = F[flip][:, ::-1]
     # non-orientable: an edge whose two faces still traverse it the same way

@@ -27,7 +27,8 @@ def test_heatsim_run_on_the_kidney_stl_reports_hca_against_fem(tmp_path):
                  "--set", "references.models=[\"linear\"]"])
     assert code == 0
     row = pd.read_csv(out / "runs.csv").iloc[0]
-    assert row["status"] == "ok" and row["status.fem_linear"] == "ok"
+    assert row["status"] == "ok"
+    assert row["status.fem_linear"] == "ok"
     assert row["metric.hca.n_nodes"] == 426
     assert 0.0 < row["metric.fem_linear.disp_rms"] < 1.0
     assert row["metric.fem_linear.contact_displacement"] > 0  # along the load direction
@@ -40,7 +41,9 @@ def test_torus_box_supports_are_the_bottom_strip():
     mesh = build_mesh(scene)
     B = build_supports(scene, mesh)
     z = mesh.points[B, 2]
-    assert B.size > 30 and z.max() <= -0.0105 and mesher(scene) == "tetgen"
+    assert B.size > 30
+    assert z.max() <= -0.0105
+    assert mesher(scene) == "tetgen"
     assert np.unique(np.round(np.degrees(np.arctan2(*mesh.points[B, :2].T[::-1])))).size > 30
 
 

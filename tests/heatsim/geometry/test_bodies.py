@@ -10,9 +10,14 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from heatsim.geometry.bodies import EXAMPLE_BODIES, kidney_surface, torus_surface, \
-    write_example_bodies
+from heatsim.geometry.bodies import (
+    EXAMPLE_BODIES,
+    kidney_surface,
+    torus_surface,
+    write_example_bodies,
+)
 from heatsim.geometry.files import read_surface
+
 MESHES = Path(__file__).resolve().parents[3] / "experiments" / "meshes"
 
 
@@ -41,7 +46,9 @@ def _kernel_margin(mesh) -> float:
                                                      (torus_surface, 0, 576)])
 def test_bodies_are_closed_delaunay_and_not_star_shaped(build, chi, nodes):
     m = build()
-    assert m.n_nodes == nodes and m.is_closed and m.signed_volume() > 0
+    assert m.n_nodes == nodes
+    assert m.is_closed
+    assert m.signed_volume() > 0
     assert m.n_nodes - m.n_edges + m.n_faces == chi  # genus 0 (kidney), 1 (torus)
     assert m.edge_weights().min() >= -1e-12  # Delaunay: no negative cotangent weight
     assert np.degrees(m.angles()).min() > 30.0

@@ -109,7 +109,7 @@ def test_orient_refuses_a_moebius_strip():
                                   np.sin(t) * (1 + s * np.cos(t / 2)), s * np.sin(t / 2)], 1)
                         for s in (-0.3, 0.3)])
     i = np.arange(n)
-    a, b = i, (i + 1) % n
+    a = i
     up_a, up_b = n + i, np.where(i + 1 < n, n + i + 1, 0)  # the twist: the seam swaps sides
     lo_b = np.where(i + 1 < n, (i + 1) % n, n)
     F = np.concatenate([np.stack([a, lo_b, up_a], 1), np.stack([up_a, lo_b, up_b], 1)])
@@ -154,14 +154,17 @@ def test_write_stl_is_deterministic_and_reads_back(tmp_path):
     m = _cushion()
     a = write_stl(tmp_path / "a.stl", m.points, m.faces)
     b = write_stl(tmp_path / "b.stl", m.points, m.faces)
-    assert a == b and len(a) == 84 + 50 * m.n_faces
+    assert a == b
+    assert len(a) == 84 + 50 * m.n_faces
     r = read_surface(tmp_path / "a.stl")
-    assert r.n_faces == m.n_faces and r.signed_volume() > 0
+    assert r.n_faces == m.n_faces
+    assert r.signed_volume() > 0
 
 
 def test_star_violations_tell_star_shaped_bodies():
     c, bad = star_violations(shapes.superquadric_trimesh())
-    assert bad.size == 0 and np.abs(c).max() < 1e-12
+    assert bad.size == 0
+    assert np.abs(c).max() < 1e-12
     _, bad = star_violations(shapes.superquadric_trimesh(), centre=(0.049, 0.0, 0.0))
     assert bad.size == 0  # convex: star-shaped about every inner point
     _, bad = star_violations(shapes.superquadric_trimesh(), centre=(0.06, 0.0, 0.0))
@@ -175,7 +178,8 @@ def test_remesh_reaches_the_target_edge_length(tmp_path):
     r = read_surface(p, remesh=0.006)
     L = r.edge_lengths()
     assert abs(np.median(L) / 0.006 - 1) < 0.15
-    assert r.is_closed and abs(r.signed_volume() / m.signed_volume() - 1) < 0.02
+    assert r.is_closed
+    assert abs(r.signed_volume() / m.signed_volume() - 1) < 0.02
     assert np.degrees(r.angles()).min() > 20.0
     r2 = read_surface(p, remesh=0.006)
     assert np.array_equal(r.points, r2.points)  # deterministic

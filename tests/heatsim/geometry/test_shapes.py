@@ -123,4 +123,5 @@ def test_default_net_is_delaunay_and_mirror_symmetric():
         e = {tuple(sorted(x)) for x in mirror[mesh.edges].tolist()}
         assert (e == set(map(tuple, mesh.edges.tolist()))) == symmetric
     m1 = superquadric_trimesh(level=1)
-    assert m1.edge_weights().min() > -1e-12 and top_node(m1) == m1.n_nodes - 1
+    assert m1.edge_weights().min() > -1e-12
+    assert top_node(m1) == m1.n_nodes - 1

@@ -337,7 +337,7 @@ def test_intrinsic_delaunay_backends_agree_on_a_deformed_net():
     P = m.points * np.array([1.0, 1.0, 0.8]) + 1e-3 * np.sin(40 * m.points[:, [1, 2, 0]])
     a = OperatorAssembler(m, 0.4, weights="intrinsic_delaunay", backend="numba")
     b = OperatorAssembler(m, 0.4, weights="intrinsic_delaunay", backend="numpy")
-    (da, aa, wa), (db, ab, wb) = a.assemble(P), b.assemble(P)
+    (da, aa, wa), (db, ab, _wb) = a.assemble(P), b.assemble(P)
     assert_allclose(da, db, rtol=1e-11, atol=1e-14)
     assert_allclose(aa, ab, rtol=1e-12)
     assert wa.min() >= 0.0
