@@ -3,11 +3,12 @@ neo-Hookean.
 
 :func:`fem_problem` builds, from a scene and its surface net, the FEM surface (the net refined
 ``references.level`` times; its first nodes are the net's nodes), the conforming solid
-(radial layers or an extruded plate), the supports, the contact patch (``contact.radius``),
-the material and the load at the path's peak (``references.peak``, default ``load.peak``): a
-traction for force control, or the patch as a rigid punch for displacement control
-(``references.punch``: every component of the patch nodes prescribed, "bonded", or only the
-one along the load, "frictionless"; the force is the patch reaction, docs/FEM.md §4).
+(radial layers, TetGen or an extruded plate: experiments.run.build.mesher), the supports,
+the contact patch (``contact.radius``), the material and the load at the path's peak
+(``references.peak``, default ``load.peak``): a traction for force control, or the patch as a
+rigid punch for displacement control (``references.punch``: every component of the patch
+nodes prescribed, "bonded", or only the one along the load, "frictionless"; the force is the
+patch reaction, docs/FEM.md §4).
 
 :func:`solve` solves it (``"linear"``, ``"svk"`` or ``"neo_hookean"``) along its load path:
 the states at ``references.load_factors`` (or ``references.svk_steps`` equal steps), every
@@ -37,7 +38,13 @@ import numpy as np
 
 from experiments.errors import SceneError
 from experiments.run import fem_cache
-from experiments.run.build import build_solid, build_supports, fem_surface, load_direction
+from experiments.run.build import (
+    build_solid,
+    build_supports,
+    fem_surface,
+    load_direction,
+    mesher,
+)
 from experiments.run.context import current
 from experiments.run.metrics import interpolate_on_surface
 from experiments.scene.scene import Scene
@@ -45,6 +52,7 @@ from experiments.scene.schema import AUTO
 
 __all__ = ["FEM_KINDS", "NONLINEAR_KINDS", "PUNCH_COMPONENTS", "FEMProblem", "fem_problem",
            "check_path_keys", "path_factors", "solve", "state_index", "up_to", "surface_field",
+           "solid_quality", "QUALITY_KEYS",
            "run_reference", "prefactored_solve_time"]
 
 #: the nonlinear (hyperelastic) solve kinds: reference_fem law names
@@ -68,7 +76,9 @@ class FEMProblem:
     contact : the contact node on the FEM surface; load_factors : the states of the path
     (fractions of the peak, increasing, the last 1; () = ``svk_steps`` equal steps);
     newton_budget : Newton iterations per load step; compare_factor : the load factor of the
-    scene's own load.peak (a state of the path); mesh_time : seconds spent building the solid.
+    scene's own load.peak (a state of the path); mesh_time : seconds spent building the
+    solid; quality : for a TetGen solid, its tetrahedron quality (:func:`solid_quality`),
+    else an empty dict.
     """
 
     surface: object
@@ -84,6 +94,20 @@ class FEMProblem:
     load_factors: tuple = ()
     newton_budget: int = 40
     compare_factor: float = 1.0
+    quality: dict = field(default_factory=dict, compare=False)
+
+
+#: the quality_report entries a TetGen solid reports in the run's metrics (docs/FEM.md §3)
+QUALITY_KEYS = ("n_nodes", "n_tets", "min_dihedral_deg", "p01_min_dihedral_deg",
+                "max_aspect_ratio", "median_aspect_ratio", "n_dihedral_below_5deg")
+
+
+def solid_quality(solid) -> dict:
+    """``{mesh_<key>: value}`` of reference_fem.quality_report for :data:`QUALITY_KEYS`."""
+    from reference_fem.quality import quality_report
+
+    q = quality_report(solid)
+    return {f"mesh_{k}": q[k] for k in QUALITY_KEYS}
 
 
 def _check_factors(scene: Scene, factors) -> tuple:
@@ -106,6 +130,7 @@ def fem_problem(scene: Scene, mesh, contact: int) -> FEMProblem:
     t0 = time.perf_counter()
     solid = build_solid(scene, surf)
     mesh_time = time.perf_counter() - t0
+    quality = solid_quality(solid) if mesher(scene) == "tetgen" else {}
     supports = build_supports(scene, surf)
     c_fem = contact if isinstance(mesh, SurfaceMesh) else int(
         surf.nearest_node(mesh.points[contact]))
@@ -120,7 +145,8 @@ def fem_problem(scene: Scene, mesh, contact: int) -> FEMProblem:
         vector, PUNCH_COMPONENTS[scene["references.punch"]])
     return FEMProblem(surf, solid, supports, patch, material, load,
                       scene["references.order"], scene["references.svk_steps"], c_fem,
-                      mesh_time, factors, scene["references.newton_budget"], compare)
+                      mesh_time, factors, scene["references.newton_budget"], compare,
+                      quality)
 
 
 def _compare_factor(scene: Scene, factors: tuple, peak: float) -> float:
@@ -307,7 +333,8 @@ def run_reference(scene: Scene, kind: str, mesh, contact: int, partial: bool = F
     state of the scene's load.peak; (FEMResult cut there, FEM surface, u_ref (n, 3) on the
     nodes of ``mesh`` at that state). A path that stopped before that state raises its
     SolverError, unless ``partial``: then the converged states are returned (with
-    ``info["stopped"]``) and u_ref is the last of them."""
+    ``info["stopped"]``) and u_ref is the last of them. A TetGen solid's quality
+    (:func:`solid_quality`) is in ``FEMResult.info["mesh_quality"]``."""
     from reference_fem.errors import SolverError
 
     problem = fem_problem(scene, mesh, contact)
@@ -319,6 +346,8 @@ def run_reference(scene: Scene, kind: str, mesh, contact: int, partial: bool = F
         raise SceneError(f"load factor {problem.compare_factor} is not a state of the path")
     if res.info.get("stopped") and not partial:
         raise SolverError(res.info["stopped"])
+    if problem.quality:
+        res = replace(res, info={**res.info, "mesh_quality": dict(problem.quality)})
     return res, problem.surface, surface_field(problem, mesh, res)
 
 
