@@ -398,6 +398,14 @@ def test_study_tables(quick_study):
     ans = pd.read_csv(root / "answer.csv")
     assert set(ans["reference"]) == {"fem_svk", "fem_neo_hookean"}
     assert {"hca_nearer_field", "hca_nearer_force", "linear_fem_field_rms"} <= set(ans.columns)
+    # the contact error is the control's: displacement at matched force under force control
+    for control, measure in (("force", "displacement_error"), ("displacement", "force_error")):
+        a = ans[ans["control"] == control].iloc[0]
+        assert a["contact_measure"] == measure
+        lin = lv[(lv["model"] == "fem_linear") & (lv["reference"] == a["reference"])
+                 & (lv["direction"] == a["direction"]) & (lv["state"] == a["state"])]
+        assert a["linear_fem_force_error"] == pytest.approx(abs(lin[measure].iloc[0]),
+                                                            rel=1e-12)
     cal = pd.read_csv(root / "calibration.csv")
     assert set(cal["role"]) == {"fit", "held_out"}
     assert "neo-Hookean" in cal["reference"].iloc[0]

@@ -13,7 +13,9 @@ fields files, experiments.studies.large_deformation.run) and writes, next to run
   secant stiffness at the last state reached and their ratio (< 1 softening, > 1
   stiffening), the compression reached, and the neo-Hookean ratio at the same compression;
 - ``answer.csv``: per direction, control, calibration and state, against each nonlinear
-  reference: the HCA closure nearest to it (field RMS; |force error|) and linear FEM's
+  reference: the HCA closure nearest to it (field RMS; |contact error|: the force at matched
+  displacement under displacement control, the displacement at matched force under force
+  control, named by ``contact_measure``; the ``*_force_*`` columns hold it) and linear FEM's
   error, and whether the HCA closure is nearer;
 - ``calibration.csv``: the calibration records the runs name (model.calibration): fitted
   parameters, the fitted case's errors and the held-out cases' errors.
@@ -186,14 +188,17 @@ def answer_rows(levels: pd.DataFrame) -> pd.DataFrame:
             continue
         base = lin[(lin["direction"] == direction) & (lin["reference"] == ref)
                    & (lin["state"] == state)]
+        # the contact error of the control: force at matched displacement, or displacement
+        # at matched force (force control, where the force is the reference's)
+        contact = "displacement_error" if control == "force" else "force_error"
         lin_field = float(base["field_rms"].iloc[0]) if len(base) else np.nan
-        lin_force = float(base["force_error"].abs().iloc[0]) if len(base) else np.nan
+        lin_force = float(base[contact].abs().iloc[0]) if len(base) else np.nan
         r = {"direction": direction, "control": control, "calibrated": bool(cal),
              "reference": ref, "state": int(state),
-             "compression": float(g["compression"].iloc[0]),
+             "compression": float(g["compression"].iloc[0]), "contact_measure": contact,
              "linear_fem_field_rms": lin_field, "linear_fem_force_error": lin_force}
-        for err, col in (("field_rms", "field"), ("force_error", "force")):
-            vals = g[err].abs() if err == "force_error" else g[err]
+        for err, col in (("field_rms", "field"), (contact, "force")):
+            vals = g[err].abs() if err == contact else g[err]
             if vals.notna().any():
                 i = vals.idxmin()
                 r[f"best_{col}_model"] = g.loc[i, "model"]
@@ -346,10 +351,12 @@ def _yes(v) -> str:
 def _answer_lines(ans: pd.DataFrame) -> list[str]:
     lines = ["### Is the heat analogy nearer to the nonlinear references than linear FEM is?",
              "", "Per state: the HCA closure (A, T, E; paper defaults or calibrated) nearest "
-             "to the reference, against linear FEM's error to the same reference.", "",
+             "to the reference, against linear FEM's error to the same reference. The contact "
+             "error is the force at matched displacement (displacement control) or the "
+             "displacement at matched force (force control).", "",
              "| direction | control | calibrated | reference | compression | nearest HCA "
-             "(field) | its field RMS | linear FEM field RMS | nearer | nearest HCA (force) | "
-             "its abs force error | linear FEM abs force error | nearer |",
+             "(field) | its field RMS | linear FEM field RMS | nearer | nearest HCA (contact) "
+             "| its abs contact error | linear FEM abs contact error | nearer |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in ans.iterrows():
         lines.append(f"| {r['direction']} | {r['control']} | {_yes(r['calibrated'])} | "
@@ -362,7 +369,7 @@ def _answer_lines(ans: pd.DataFrame) -> list[str]:
     n_field = int(ans["hca_nearer_field"].astype(str).str.lower().isin(("true", "1")).sum())
     n_force = int(ans["hca_nearer_force"].astype(str).str.lower().isin(("true", "1")).sum())
     lines += ["", f"HCA nearer than linear FEM: {n_field} of {len(ans)} (state, case) "
-              f"pairs in the field, {n_force} of {len(ans)} in the contact force.", ""]
+              f"pairs in the field, {n_force} of {len(ans)} in the contact.", ""]
     return lines
 
 
