@@ -197,11 +197,11 @@ def test_calibrate_command_runs_a_calibration_sweep(tmp_path, monkeypatch):
     scene.write_text(text.replace("n_u = 20", "n_u = 10").replace("n_v = 20", "n_v = 10"))
     calls = []
 
-    def target(sc, levels="last_four"):
+    def target(sc, kind="svk", levels="last_four"):
         calls.append(sc.name)
         return _fake_target(sc, levels)
 
-    monkeypatch.setattr(CS, "svk_reference", target)
+    monkeypatch.setattr(CS, "fem_target", target)
     out = tmp_path / "cal"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

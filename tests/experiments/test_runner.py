@@ -19,9 +19,9 @@ def test_fig5_scene_has_400_mass_points_and_seed_units():
     assert sc["model.mass"] / sc["model.damping"] == pytest.approx(0.1, rel=1e-12)
     sw = load_sweep(SHIPPED_SWEEPS / "fig5.toml")
     assert [s.given["model.damping"] for s in sw.scenes[:8]] == [1, 2, 4, 5, 6, 7, 9, 10]
-    qs = sw.scenes[8]  # the quasi-static run with both FEM references
+    qs = sw.scenes[8]  # the quasi-static run with the three FEM references (P2)
     assert qs["load.rate"] < 0.1 * sw.scenes[0]["load.rate"]
-    assert qs["references.models"] == ["linear", "svk"]
+    assert qs["references.models"] == ["linear", "svk", "neo_hookean"]
 
 
 def test_fig3_scene_is_the_papers_setting():

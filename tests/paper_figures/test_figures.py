@@ -83,7 +83,8 @@ def test_missing_run_is_named_with_its_parameter(results, tmp_path):
 def test_empty_results_dir_lists_every_figure(tmp_path):
     from paper_figures import CORE_MODULES, MODULES, MissingResults, draw_all
 
-    assert MODULES == (*CORE_MODULES, "pareto")  # every figure module, listed, none optional
+    # every figure module, listed, none optional
+    assert MODULES == (*CORE_MODULES, "pareto", "large_deformation")
     with pytest.raises(MissingResults) as info:
         draw_all(tmp_path, tmp_path / "out")
     assert set(info.value.missing) == set(MODULES)
@@ -164,7 +165,7 @@ def test_paper_figures_imports_no_solver_module():
                           cwd=REPO, timeout=120)
     assert proc.returncode == 0, proc.stderr
     n, _, bad = proc.stdout.strip().partition(" ")
-    assert n == "7"
+    assert n == "8"
     assert bad == "", f"paper_figures imported {bad}"
 
 
