@@ -61,14 +61,23 @@ def _update(h, *items) -> None:
         h.update(b"|")
 
 
+def _load_steps(kind: str, problem) -> int:
+    """The load steps a solve of ``kind`` takes (0 for the linear solves: one step)."""
+    if kind in ("svk", "neo_hookean"):
+        return int(problem.svk_steps)
+    if kind == "corotational":
+        return int(problem.corotational_steps)
+    return 0
+
+
 def problem_key(kind: str, problem) -> str:
     """Content hash of solving ``problem`` (experiments.run.references.FEMProblem) by
-    ``kind`` ("linear" | "svk")."""
+    ``kind`` (a kind of experiments.run.references.REFERENCE_KINDS)."""
     h = hashlib.sha256()
     s, p, load = problem.solid, problem.patch, problem.load
     columns = np.zeros(0, np.int64) if s.columns is None else np.asarray(s.columns, np.int64)
     _update(h, code_digest(), kind, problem.order,
-            problem.svk_steps if kind == "svk" else 0,
+            _load_steps(kind, problem),
             np.asarray(s.points, np.float64), np.asarray(s.tets, np.int64),
             np.asarray(s.surface_to_fem, np.int64), s.kind, columns,
             np.asarray(problem.supports, np.int64),

@@ -5,7 +5,8 @@
 (radial layers or an extruded plate), the supports, the contact patch (``contact.radius``),
 the material and the load at ``load.peak`` (a traction for force control, the patch moved for
 displacement control). :func:`solve` solves it (``"linear"`` or ``"svk"`` with
-``references.svk_steps`` load steps), through the FEM cache of the current run context
+``references.svk_steps`` load steps; the peers ``"condensed_linear"`` and
+``"corotational"`` of experiments.run.peers), through the FEM cache of the current run context
 (experiments.run.fem_cache) when there is one; :func:`surface_field` reads the final
 displacement on the surface net's nodes; :func:`prefactored_solve_time` times one
 back-substitution with the linear stiffness factorised in advance. The scene runs
@@ -25,13 +26,17 @@ from experiments.run import fem_cache
 from experiments.run.build import build_solid, build_supports, fem_surface, load_direction
 from experiments.run.context import current
 from experiments.run.metrics import interpolate_on_surface
+from experiments.run.peers import PEER_KINDS, solve_peer
 from experiments.scene.scene import Scene
 
-__all__ = ["FEM_KINDS", "FEMProblem", "fem_problem", "solve", "surface_field",
+__all__ = ["FEM_KINDS", "REFERENCE_KINDS", "FEMProblem", "fem_problem", "solve", "surface_field",
            "run_reference", "prefactored_solve_time"]
 
 #: solve kinds of :func:`solve` (the curve models are ``fem_<kind>``)
-FEM_KINDS = ("linear", "svk")
+FEM_KINDS = ("linear", "svk", "neo_hookean")
+#: every kind of :func:`solve`: the FEM references and their peers (experiments.run.peers;
+#: curve models by :func:`experiments.run.peers.reference_name`)
+REFERENCE_KINDS = FEM_KINDS + PEER_KINDS
 
 
 @dataclass(frozen=True)
@@ -41,8 +46,9 @@ class FEMProblem:
     surface : SurfaceMesh, the FEM surface; solid : reference_fem.SolidMesh on it;
     supports : (k,) surface node ids; patch : reference_fem.ContactPatch; material,
     load : reference_fem Material and ForceLoad / DisplacementLoad; order : 1 or 2;
-    svk_steps : SVK load steps; contact : the contact node on the FEM surface;
-    mesh_time : seconds spent building the solid.
+    svk_steps : SVK (and neo-Hookean) load steps; contact : the contact node on the FEM
+    surface; mesh_time : seconds spent building the solid; corotational_steps : load steps of
+    the co-rotational peer.
     """
 
     surface: object
@@ -55,6 +61,7 @@ class FEMProblem:
     svk_steps: int
     contact: int
     mesh_time: float = field(default=0.0, compare=False)
+    corotational_steps: int = 4
 
 
 def fem_problem(scene: Scene, mesh, contact: int) -> FEMProblem:
@@ -78,7 +85,7 @@ def fem_problem(scene: Scene, mesh, contact: int) -> FEMProblem:
     load = ForceLoad(vector) if scene["load.control"] == "force" else DisplacementLoad(vector)
     return FEMProblem(surf, solid, supports, patch, material, load,
                       scene["references.order"], scene["references.svk_steps"], c_fem,
-                      mesh_time)
+                      mesh_time, scene["references.corotational_steps"])
 
 
 def _solve_now(problem: FEMProblem, kind: str):
@@ -92,7 +99,15 @@ def _solve_now(problem: FEMProblem, kind: str):
 
         return solve_svk(problem.solid, problem.material, problem.supports, problem.patch,
                          problem.load, order=problem.order, n_steps=problem.svk_steps)
-    raise ValueError(f"FEM kind must be one of {FEM_KINDS}, got {kind!r}")
+    if kind == "neo_hookean":
+        from reference_fem.nonlinear import solve_neo_hookean
+
+        return solve_neo_hookean(problem.solid, problem.material, problem.supports,
+                                 problem.patch, problem.load, order=problem.order,
+                                 n_steps=problem.svk_steps)
+    if kind in PEER_KINDS:
+        return solve_peer(problem, kind)
+    raise ValueError(f"FEM kind must be one of {REFERENCE_KINDS}, got {kind!r}")
 
 
 def solve(problem: FEMProblem, kind: str, cache: bool = True):
@@ -129,8 +144,8 @@ def surface_field(problem: FEMProblem, mesh, res) -> np.ndarray:
 
 
 def run_reference(scene: Scene, kind: str, mesh, contact: int):
-    """Solve one FEM reference of ``scene`` ('linear' or 'svk'); (FEMResult, FEM surface,
-    u_ref (n, 3) on the nodes of ``mesh``)."""
+    """Solve one FEM reference of ``scene`` (a kind of :data:`REFERENCE_KINDS`); (FEMResult,
+    FEM surface, u_ref (n, 3) on the nodes of ``mesh``)."""
     problem = fem_problem(scene, mesh, contact)
     res = solve(problem, kind)
     return res, problem.surface, surface_field(problem, mesh, res)

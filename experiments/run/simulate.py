@@ -9,10 +9,13 @@ RunResult with
   failed: a reference that cannot be solved, e.g. SVK past its limit point, is reported
   there and in the message, and the HCA result is kept), ``metric.hca.*`` (contact
   displacement at the peak, peak force, steps, dt, nonlinearity
-  index, equilibrium/drift flags), ``metric.fem_<kind>.*`` (field RMS/max error, curve L2
-  error, stiffness ratio, nonlinearity, contact displacement, Newton iterations) and
-  ``time.*`` (setup, solve, per_step, fem_<kind>) wall times;
-- curves: ``hca`` (time, force, displacement) and ``fem_<kind>`` (pseudo-time = load factor
+  index, equilibrium/drift flags), ``metric.<ref>.*`` (field RMS/max error, curve L2
+  error, stiffness ratio, nonlinearity, contact displacement, Newton iterations; for the
+  co-rotational peer its factorisations) and ``time.*`` (setup, solve, per_step, <ref>)
+  wall times, where ``<ref>`` is ``fem_<kind>`` or, for the peers of experiments.run.peers,
+  ``condensed_linear`` / ``fem_corotational``; the condensed peer adds its precompute
+  ``time.condensed_linear.precompute`` (s) and ``metric.condensed_linear.memory_bytes``;
+- curves: ``hca`` (time, force, displacement) and ``<ref>`` (pseudo-time = load factor
   times the loading time);
 - fields: the arrays of ``fields/<run_id>.npz`` (docs/CONTRACT.md).
 """
@@ -27,6 +30,7 @@ import pandas as pd
 
 from experiments.run import metrics as M
 from experiments.run.build import build_model, build_protocol, conductivity_field, load_direction
+from experiments.run.peers import reference_name
 from experiments.run.references import run_reference
 from experiments.run.result import RunResult
 from experiments.scene.scene import Scene
@@ -109,7 +113,7 @@ def simulate_scene(scene: Scene) -> RunResult:
             fields["mass_spring_displacement"] = np.asarray(baseline[1])
     if status != "failed":
         for kind in scene["references.models"]:
-            key = f"fem_{kind}"
+            key = reference_name(kind)
             t2 = time.perf_counter()
             with warnings.catch_warnings(record=True) as caught_fem:
                 warnings.simplefilter("always")
@@ -123,6 +127,7 @@ def simulate_scene(scene: Scene) -> RunResult:
                     caught.extend(caught_fem)
             row[f"time.{key}"] = time.perf_counter() - t2
             row[f"status.{key}"] = "ok"
+            row.update(_cost_columns(key, res))
             fd, ff = np.asarray(res.displacement), np.asarray(res.force)
             rms, mx = M.field_errors(u_hca, u_ref, fd[-1])
             row.update({
@@ -151,6 +156,22 @@ def simulate_scene(scene: Scene) -> RunResult:
     row["status"] = status
     row["message"] = "; ".join(m for m in messages if m)
     return RunResult(row, pd.concat(curves, ignore_index=True), fields)
+
+
+def _cost_columns(key: str, res) -> dict:
+    """The precompute cost of a peer reference (experiments.run.peers) as columns:
+    ``time.<key>.precompute`` (s), ``metric.<key>.memory_bytes`` (bytes kept between
+    updates: LU factor and compliance columns), and the factorisations of a co-rotational
+    solve as ``metric.<key>.factorisations`` (solver costs: their golden tolerance is loose)."""
+    info = res.info or {}
+    out = {}
+    if "seconds_precompute" in info:
+        out[f"time.{key}.precompute"] = float(info["seconds_precompute"])
+    if "bytes_precompute" in info:
+        out[f"metric.{key}.memory_bytes"] = int(info["bytes_precompute"])
+    if "factorisations" in info:
+        out[f"metric.{key}.factorisations"] = int(info["factorisations"])
+    return out
 
 
 def _run_mass_spring(scene, model, mesh, supports, contact, protocol, t_cmp, outs, row,

@@ -80,7 +80,7 @@ def _f(key, kind, default, doc, **kw) -> Field:
 
 _CLOSURES = ("L", "A", "T", "E", "W", "M")
 #: values of study.kind (experiments.studies.kinds.STUDIES has one Study for each)
-STUDY_KINDS = ("scene", "pareto", "calibration")
+STUDY_KINDS = ("scene", "pareto", "calibration", "invalidation")
 #: every scene key, in the order of docs/SCENES.md
 FIELDS = [
     # -- identity -------------------------------------------------------------------------
@@ -216,8 +216,12 @@ FIELDS = [
     _f("model.snapshots", "int", 4, "Number of position snapshots kept in fields/*.npz.",
        lo=0, hi=100),
     # -- references -----------------------------------------------------------------------
-    _f("references.models", "strs", [], "FEM references to run ([] = none).",
-       choices=("linear", "svk"), spec="docs/FEM.md"),
+    _f("references.models", "strs", [], "FEM references to run ([] = none); curves.csv model "
+       "fem_<entry>, except 'condensed_linear' (the precomputed surface compliance, curve "
+       "condensed_linear) and 'corotational' (co-rotational linear FEM, curve "
+       "fem_corotational), the peers of docs/FEM.md.",
+       choices=("linear", "svk", "neo_hookean", "condensed_linear", "corotational"),
+       spec="docs/FEM.md"),
     _f("references.mass_spring", "bool", False, "Also run the surface mass-spring baseline "
        "(heatsim closure M: edge springs k_s = model.spring_stiffness, no heat) on the same "
        "mesh, supports and protocol; curve model 'mass_spring'.", spec="§4 E"),
@@ -232,40 +236,88 @@ FIELDS = [
     _f("references.plate_thickness", "float", 0.01, "Plate thickness of the plane's FEM solid.",
        dim="length", lo=0.0, open_lo=True),
     _f("references.svk_steps", "int", 10, "SVK load steps.", lo=1, hi=1000),
+    _f("references.corotational_steps", "int", 4, "Load steps of the co-rotational peer "
+       "('corotational' in references.models).", lo=1, hi=1000, spec="docs/FEM.md",
+       hashed_at_default=False),
     # -- study: what a run computes (docs/CONTRACT.md "Studies") --------------------------
     _f("study.kind", "choice", "scene", "What a run computes: 'scene' the surface model and "
        "the references it asks for; 'pareto' one configuration of the speed-against-error "
        "study on one validation case (docs/SPEED_VS_ERROR.md); 'calibration' the free "
-       "parameters of model.closure fitted to SVK FEM. With 'scene' the other study.* keys "
-       "are unused.", choices=STUDY_KINDS, hashed_at_default=False),
+       "parameters of model.closure fitted to SVK FEM; 'invalidation' the time to the first "
+       "accurate update after a change that invalidates a precomputation. With 'scene' the "
+       "other study.* keys are unused.", choices=STUDY_KINDS, hashed_at_default=False),
     _f("study.config", "str", "", "pareto: the configuration's name (a row of summary.csv).",
        hashed_at_default=False),
     _f("study.case", "str", "", "pareto: the validation case's name (the scene column of "
        "pareto.csv).", hashed_at_default=False),
-    _f("study.model", "choice", "surface", "pareto: the model measured: the surface model "
-       "of model.* on geometry.*, or an FEM solve on references.* (fem_linear_prefactored: "
-       "one back-substitution with the stiffness factorised in advance).",
-       choices=("surface", "fem_linear", "fem_linear_prefactored", "fem_svk"),
+    _f("study.model", "choice", "surface", "pareto, invalidation: the model measured: the "
+       "surface model of model.* on geometry.*, or an FEM model on references.* "
+       "(fem_linear: assembly, factorisation and solve per update; fem_linear_prefactored: "
+       "one back-substitution with the stiffness factorised in advance; condensed_linear: "
+       "the precomputed surface compliance; fem_corotational: co-rotational FEM, "
+       "quasi-static update and implicit dynamic step; fem_svk, fem_neo_hookean: the "
+       "nonlinear load path).",
+       choices=("surface", "fem_linear", "fem_linear_prefactored", "condensed_linear",
+                "fem_corotational", "fem_svk", "fem_neo_hookean"),
        hashed_at_default=False),
     _f("study.repeats", "int", 3, "pareto: timed repeats of each update (the median is "
        "reported).", lo=1, hi=100, hashed_at_default=False),
     _f("study.hold", "float", 5.0, "pareto, calibration: longest hold of each level of the "
        "quasi-static force staircase (s); a level ends at the §4 equilibrium.", dim="time",
        lo=0.0, open_lo=True, spec="§4", hashed_at_default=False),
-    _f("study.reference.model", "choice", "svk", "pareto: the FEM reference every "
-       "configuration is measured against.", choices=("linear", "svk"),
+    _f("study.reference.model", "choice", "svk", "pareto, invalidation: the FEM reference "
+       "every configuration is measured against (svk: small strain; neo_hookean: large "
+       "deformation).", choices=("linear", "svk", "neo_hookean"), hashed_at_default=False),
+    _f("study.reference.level", "int", 0, "pareto, invalidation: FEM surface refinement "
+       "level of the reference (default: reference_fem.REFERENCE).", lo=0, hi=4,
        hashed_at_default=False),
-    _f("study.reference.level", "int", 1, "pareto: FEM surface refinement level of the "
-       "reference.", lo=0, hi=4, hashed_at_default=False),
-    _f("study.reference.order", "int", 1, "pareto: element order of the reference.", lo=1,
-       hi=2, hashed_at_default=False),
-    _f("study.reference.n_layers", "int", 3, "pareto: radial layers of the reference.", lo=1,
-       hi=50, hashed_at_default=False),
-    _f("study.reference.grading", "float", 1.0, "pareto: radial layer grading of the "
-       "reference.", lo=0.0, open_lo=True, hashed_at_default=False),
+    _f("study.reference.order", "int", 2, "pareto, invalidation: element order of the "
+       "reference.", lo=1, hi=2, hashed_at_default=False),
+    _f("study.reference.n_layers", "int", 3, "pareto, invalidation: radial layers of the "
+       "reference.", lo=1, hi=50, hashed_at_default=False),
+    _f("study.reference.grading", "float", 2.0, "pareto, invalidation: radial layer grading "
+       "of the reference.", lo=0.0, open_lo=True, hashed_at_default=False),
     _f("study.reference.surface_level", "int", 0, "pareto: geometry.level of the surface "
        "net the reference is read on; every error is taken at its nodes.", lo=0, hi=6,
        hashed_at_default=False),
+    _f("study.fem_dt", "float", 0.01, "pareto: time step of the co-rotational implicit "
+       "dynamic step (the per-step time of fem_corotational).", dim="time", lo=0.0,
+       open_lo=True, hashed_at_default=False),
+    _f("study.fem_rayleigh", "floats", [0.0, 0.0], "pareto: Rayleigh damping (alpha in 1/s, "
+       "beta in s) of the co-rotational dynamic step.", size=2, lo=0.0,
+       hashed_at_default=False),
+    _f("study.fem_curve", "bool", True, "pareto: measure the co-rotational load curve (a "
+       "staircase of equilibria through the reference's levels); false: not measured "
+       "(curve error NaN), for the costly P2 runs.", hashed_at_default=False),
+    _f("study.change", "choice", "stiffness", "invalidation: the change made mid-run "
+       "(docs/SPEED_VS_ERROR.md): 'stiffness' (E and nu everywhere), 'cut' (faces and the "
+       "prisms under them removed), 'contact' (the contact moves).",
+       choices=("stiffness", "cut", "contact"), hashed_at_default=False),
+    _f("study.change_E", "float", 7500.0, "invalidation, 'stiffness': Young's modulus after "
+       "the change.", dim="modulus", lo=0.0, open_lo=True, hashed_at_default=False),
+    _f("study.change_nu", "float", 0.4, "invalidation, 'stiffness': Poisson's ratio after the "
+       "change.", lo=-1.0, hi=0.5, open_lo=True, open_hi=True, hashed_at_default=False),
+    _f("study.change_contact", "floats", [0.025, 0.0, 0.04], "invalidation, 'contact': the "
+       "new contact is the node nearest this point.", dim="length", size=3,
+       hashed_at_default=False),
+    _f("study.change_cut_point", "floats", [-0.02, 0.0, 0.04], "invalidation, 'cut': the cut "
+       "is centred at the node nearest this point.", dim="length", size=3,
+       hashed_at_default=False),
+    _f("study.change_cut_radius", "float", 0.01, "invalidation, 'cut': faces whose centroid "
+       "is within this distance of the centre are removed.", dim="length", lo=0.0,
+       open_lo=True, hashed_at_default=False),
+    _f("study.change_cut_layers", "int", 2, "invalidation, 'cut': prism layers of the radial "
+       "FEM solid removed under the cut faces (its depth).", lo=1, hi=50,
+       hashed_at_default=False),
+    _f("study.accurate_band", "float", 0.1, "invalidation: an update is accurate when it and "
+       "every later one are within band * e_inf of the model's converged post-change answer "
+       "(e_inf: its error against the post-change reference).", lo=0.0, open_lo=True,
+       hashed_at_default=False),
+    _f("study.accurate_error", "float", 0.05, "invalidation: the absolute reading, the first "
+       "update from which the error stays below this.", lo=0.0, open_lo=True,
+       hashed_at_default=False),
+    _f("study.max_steps", "int", 20000, "invalidation: most steps of a surface model after "
+       "the change.", lo=1, hi=10 ** 7, hashed_at_default=False),
     _f("study.fit", "cases", [], "calibration: the fitted load cases, each a name and a "
        "table of scene keys (scene units) applied to this scene.", spec="§9",
        hashed_at_default=False),

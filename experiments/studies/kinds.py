@@ -10,13 +10,14 @@ from __future__ import annotations
 from experiments.calibration.study import CALIBRATION
 from experiments.errors import SceneError
 from experiments.run.simulate import SCENE
+from experiments.studies.pareto.invalidation_study import INVALIDATION
 from experiments.studies.pareto.study import PARETO
 from experiments.studies.study import Study
 
 __all__ = ["STUDIES", "study_kind"]
 
 #: study.kind -> Study
-STUDIES: dict[str, Study] = {s.kind: s for s in (SCENE, PARETO, CALIBRATION)}
+STUDIES: dict[str, Study] = {s.kind: s for s in (SCENE, PARETO, CALIBRATION, INVALIDATION)}
 
 
 def study_kind(kind: str) -> Study:

@@ -1,32 +1,30 @@
 """One run of the speed-against-error study: a configuration measured on a validation case.
 
 The run's scene is the configuration (``study.model`` and the model.*, geometry.* or
-references.* keys it sets) on the case (its load). It is measured against the study's FEM
-reference: the same case with the ``study.reference.*`` settings, read at the nodes of the
+references.* keys it sets) on the case (its load: force or displacement control at the
+contact patch). It is measured against the study's FEM reference: the same case with the
+``study.reference.*`` settings (model, order, layers, grading), read at the nodes of the
 surface net of level ``study.reference.surface_level`` (experiments.calibration.target, so
-every configuration of a case shares one cached solve). It reports
+every configuration of a case shares one cached solve). The surface models are measured by
+:mod:`.surface`, the FEM configurations by :mod:`.fem`. A run reports
 
-- the error against the reference: relative RMS field error at the final load (the headline),
-  relative contact-displacement error, relative RMS curve error at the reference's load levels;
-- wall times per time step, per *update* (from rest to the §4 equilibrium at the final load,
-  median of ``study.repeats``; one FEM solve), and per load curve (the quasi-static staircase;
-  the FEM load path).
+- the error against the reference (:func:`run_errors`): relative RMS field error at the final
+  load (the headline; relative to the reference contact displacement), the contact error and
+  the RMS curve error at the reference's load levels (relative to the reference's final
+  contact displacement under force control, to its final contact force under displacement
+  control: the force error at matched displacement);
+- the cost: precompute (s), memory (bytes), time per update, per step and per load curve (s).
 """
 
 from __future__ import annotations
 
-import time
-import warnings
-
 import numpy as np
 
-from experiments.calibration.case_model import CaseModel
 from experiments.calibration.fit import case_errors
-from experiments.calibration.staircase import Staircase, kinematic_ramp, quasi_static_response
-from experiments.calibration.target import Reference, fem_target, load_levels
+from experiments.calibration.target import Reference, fem_target
 from experiments.run.result import RunResult, empty_curves
 
-__all__ = ["reference_scene", "study_reference", "surface_run", "fem_run", "run_pareto"]
+__all__ = ["reference_scene", "study_reference", "run_errors", "run_pareto"]
 
 #: the study.reference.* keys -> the scene keys they set on the reference's scene
 _REFERENCE_KEYS = {"study.reference.surface_level": "geometry.level",
@@ -56,107 +54,65 @@ def study_reference(scene) -> tuple[Reference, np.ndarray]:
     return ref, np.asarray(build_mesh(rsc).points)
 
 
-def _at_eval_points(X_eval, mesh, U):
-    """A field on ``mesh`` nodes read at the evaluation points (identity on the same mesh)."""
-    from experiments.run.metrics import interpolate_on_surface
-
-    P = np.asarray(mesh.points)
-    if P.shape == X_eval.shape and np.allclose(P, X_eval):
-        return np.asarray(U)
-    return interpolate_on_surface(X_eval, P, np.asarray(mesh.faces), np.asarray(U))
+def _levels(ref: Reference, control: str) -> np.ndarray:
+    """The load levels (N or m, magnitudes along the load direction) of the reference."""
+    return np.abs(ref.forces) if control == "force" else np.abs(ref.displacement)
 
 
-def surface_run(scene, ref: Reference, X_eval) -> dict:
-    """The surface model of ``scene`` (calibrated by model.calibration when set): its load
-    curve through the reference's levels, and ``study.repeats`` timed updates."""
-    hold, repeats = scene["study.hold"], scene["study.repeats"]
-    cm = CaseModel(scene)
-    model = cm.model()
-    t0 = time.perf_counter()
-    d, _, traj_c = quasi_static_response(model, ref.forces, ref.direction, hold)
-    t_curve = time.perf_counter() - t0
-    walls, steps = [], []
-    traj = None
-    F = float(ref.forces[-1])
-    for _ in range(repeats):
-        model = cm.model()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            t0 = time.perf_counter()
-            prot = Staircase((F,), hold, ref.direction, kinematic_ramp(model, (F,)))
-            traj = model.simulate(prot, record_every=10 ** 9, on_instability="return")
-            walls.append(time.perf_counter() - t0)
-        steps.append(traj.wall_time_per_step)
-    U = _at_eval_points(X_eval, cm.mesh, np.asarray(traj.final_positions) - model.X)
-    ok = traj.status == "ok" and traj_c.status == "ok" and np.all(np.isfinite(U))
-    status = "ok" if ok else (traj.status if traj.status != "ok" else traj_c.status)
-    if ok and not (traj.equilibrium and traj_c.equilibrium):
-        status = "no_equilibrium"
-    c = model.contact
-    e = case_errors(np.r_[d[:-1], float((traj.final_positions[c] - model.X[c])
-                                        @ ref.direction)], U, ref)
-    return {"status": status, "message": traj.message[:200],
-            "equilibrium": bool(traj.equilibrium), "n_steps": int(traj.n_steps),
-            "dt": float(traj.dt), "n_nodes": int(cm.mesh.n_nodes),
-            "time_update": float(np.median(walls)), "time_step": float(np.median(steps)),
-            "time_curve": t_curve, **e}
+def run_errors(control: str, response, U, ref: Reference) -> dict:
+    """Errors of a run against ``ref``: ``case_errors`` under force control (``response`` =
+    contact displacement at the levels); under displacement control ``response`` is the
+    contact force at the levels and ``curve_rms`` / ``contact`` are force errors relative to
+    the reference's final force (the field error is still relative to its displacement)."""
+    if control == "force":
+        return case_errors(response, U, ref)
+    e = case_errors(ref.displacement, U, ref)
+    f_ref = np.abs(ref.forces)
+    fs = float(f_ref[-1])
+    r = np.asarray(response, float)
+    e["curve_rms"] = float(np.sqrt(np.mean((r - f_ref) ** 2)) / fs)
+    e["contact"] = float((r[-1] - f_ref[-1]) / fs)
+    return e
 
 
-def fem_run(scene, ref: Reference, X_eval) -> dict:
-    """The FEM solve of ``scene`` (``study.model`` fem_linear, fem_linear_prefactored or
-    fem_svk on its references.* keys)."""
-    from experiments.run.build import build_contact, build_mesh
-    from experiments.run.references import fem_problem, prefactored_solve_time, solve
+def _at_eval_points(X_eval):
+    def at_eval(mesh, U):
+        """A field on ``mesh`` nodes read at the evaluation points (identity on the same
+        mesh)."""
+        from experiments.run.metrics import interpolate_on_surface
 
-    kind = scene["study.model"]
-    repeats = scene["study.repeats"]
-    mesh = build_mesh(scene)
-    problem = fem_problem(scene, mesh, build_contact(scene, mesh))
-    n = mesh.n_nodes
-    F = float(ref.forces[-1])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        if kind == "fem_svk":
-            res = solve(problem, "svk")
-            levels = load_levels(len(res.force) - 1, "last_four")
-            disp = np.asarray(res.displacement)
-            d = (disp[levels] if len(levels) == len(ref.forces) else
-                 np.interp(ref.forces, np.abs(np.asarray(res.force)), disp))
-            t_update = t_curve = float(res.wall_time)
-            t_step = float(np.median(res.step_wall_times))
-        else:  # timed: every repeat is solved, not read from the cache
-            walls = []
-            for _ in range(repeats):
-                res = solve(problem, "linear", cache=False)
-                walls.append(res.wall_time)
-            d = float(res.displacement[-1]) * ref.forces / F
-            t_update = t_curve = t_step = float(np.median(walls))
-            if kind == "fem_linear_prefactored":
-                t_update = t_step = prefactored_solve_time(problem, repeats)
-                t_curve = t_update * len(ref.forces)
-    U = np.asarray(res.surface_displacement[-1])[:n]
-    e = case_errors(d, U, ref)
-    return {"status": "ok", "message": "", "equilibrium": True, "n_steps": 1, "dt": np.nan,
-            "n_nodes": int(res.n_dofs // 3), "time_update": t_update, "time_step": t_step,
-            "time_curve": t_curve, "time_mesh": problem.mesh_time, **e}
+        P = np.asarray(mesh.points)
+        if P.shape == X_eval.shape and np.allclose(P, X_eval):
+            return np.asarray(U)
+        return interpolate_on_surface(X_eval, P, np.asarray(mesh.faces), np.asarray(U))
+    return at_eval
 
 
 _METRICS = ("equilibrium", "n_steps", "dt", "n_nodes", "curve_rms", "field_rms", "field_max",
-            "contact")
-_TIMES = ("update", "step", "curve", "mesh")
+            "contact", "memory_bytes", "memory_precompute_bytes", "factorisations")
+_TIMES = ("update", "step", "curve", "mesh", "precompute", "reference")
 
 
 def run_pareto(scene) -> RunResult:
-    """The run function of ``study.kind = "pareto"``: ``metric.pareto.*`` (the errors and
-    counts of :func:`surface_run` / :func:`fem_run`) and ``time.update``, ``time.step``,
-    ``time.curve`` (and ``time.mesh`` for FEM); status ok, no_equilibrium, unstable or
+    """The run function of ``study.kind = "pareto"``: ``metric.pareto.*`` (the errors, counts
+    and memory of :func:`.surface.surface_run` / :func:`.fem.fem_run`) and ``time.update``,
+    ``time.step``, ``time.curve``, ``time.precompute``, ``time.reference`` (the reference
+    solve's own wall time; ``time.mesh`` for FEM); status ok, no_equilibrium, unstable or
     failed."""
+    from experiments.studies.pareto.fem import fem_run
+    from experiments.studies.pareto.surface import surface_run
+
     ref, X_eval = study_reference(scene)
+    control = scene["load.control"]
+    levels = _levels(ref, control)
+    at_eval = _at_eval_points(X_eval)
     if scene["study.model"] == "surface":
-        r = surface_run(scene, ref, X_eval)
+        r = surface_run(scene, levels, ref.direction, control, at_eval)
     else:
-        r = fem_run(scene, ref, X_eval)
+        r = fem_run(scene, levels, at_eval)
+    r.update(run_errors(control, r["response"], r["U"], ref))
+    r["time_reference"] = float(ref.meta.get("wall_time", np.nan))
     row = {"status": r["status"], "message": r["message"]}
-    row.update({f"metric.pareto.{k}": r[k] for k in _METRICS})
+    row.update({f"metric.pareto.{k}": r[k] for k in _METRICS if k in r})
     row.update({f"time.{k}": r[f"time_{k}"] for k in _TIMES if f"time_{k}" in r})
     return RunResult(row, empty_curves(), {})

@@ -6,7 +6,7 @@ The sweep (experiments/sweeps/pareto.toml) crosses configurations (``[[variant]]
 validation cases (a zipped grid of ``study.case`` and the load). After the sweep,
 :func:`finish` reads the stored run records and writes, next to runs.csv, with the atomic
 writer: ``pareto.csv`` (one row per configuration and case, in sweep order), ``summary.csv``,
-``front.csv`` and ``budgets.csv`` (experiments.studies.pareto.tables).
+``front.csv`` and ``budgets.csv`` (experiments.studies.pareto.tables; budgets per case).
 """
 
 from __future__ import annotations
@@ -16,29 +16,32 @@ import pandas as pd
 
 from experiments.atomic import atomic_write_csv
 from experiments.studies.pareto.measure import reference_scene, run_pareto
-from experiments.studies.pareto.tables import budget_table, report_section, summarise
+from experiments.studies.pareto.tables import case_budgets, report_section, summarise
 from experiments.studies.study import Study
 
 __all__ = ["describe", "pareto_rows", "finish", "PARETO"]
 
-_METRICS = ("equilibrium", "n_steps", "dt", "n_nodes")
-_TIMES = ("update", "step", "curve")
+_METRICS = ("equilibrium", "n_steps", "dt", "n_nodes", "memory_bytes", "memory_precompute_bytes",
+            "factorisations")
+_TIMES = ("update", "step", "curve", "precompute", "reference", "mesh")
 _ERRORS = ("curve_rms", "field_rms", "field_max", "contact")
 
 
 def describe(scene) -> dict:
-    """The configuration columns of a run (config, kind, closure, calibrated, level, heat,
-    sweeps, safety, integrator, fem, n_layers)."""
+    """The configuration columns of a run (config, kind, closure, calibrated, level, order,
+    heat, sweeps, safety, integrator, fem, n_layers) and its case's control."""
     fem = scene["study.model"] != "surface"
     sweeps = scene["model.relaxation_sweeps"]
+    model = scene["study.model"]
     return {"config": scene["study.config"], "kind": "fem" if fem else "surface",
             "closure": "" if fem else scene["model.closure"],
             "calibrated": bool(scene["model.calibration"]) and not fem,
             "level": scene["references.level"] if fem else scene["geometry.level"],
+            "order": scene["references.order"] if fem else "",
             "heat": scene["model.heat"], "sweeps": "" if sweeps == "auto" else sweeps,
             "safety": scene["model.safety"], "integrator": scene["model.integrator"],
-            "fem": scene["study.model"][4:] if fem else "",
-            "n_layers": scene["references.n_layers"]}
+            "fem": (model[4:] if model.startswith("fem_") else model) if fem else "",
+            "n_layers": scene["references.n_layers"], "control": scene["load.control"]}
 
 
 def pareto_rows(sweep, store) -> pd.DataFrame:
@@ -55,8 +58,6 @@ def pareto_rows(sweep, store) -> pd.DataFrame:
         r.update({k: row.get(f"metric.pareto.{k}", np.nan) for k in _METRICS})
         r.update({f"time_{k}": row.get(f"time.{k}", np.nan) for k in _TIMES})
         r.update({k: row.get(f"metric.pareto.{k}", np.nan) for k in _ERRORS})
-        if "time.mesh" in row:
-            r["time_mesh"] = row["time.mesh"]
         r.update(describe(scene))
         r["scene"] = scene["study.case"]
         r["contact_abs"] = abs(r["contact"]) if r["contact"] is not None else np.nan
@@ -72,7 +73,7 @@ def finish(sweep, store, context) -> dict:
         return {"tables": []}
     summary = summarise(df)
     tables = {"pareto.csv": df, "summary.csv": summary,
-              "front.csv": summary[summary["front"]], "budgets.csv": budget_table(summary)}
+              "front.csv": summary[summary["front"]], "budgets.csv": case_budgets(df)}
     for name, table in tables.items():
         atomic_write_csv(store.root / name, table)
     return {"tables": sorted(tables), "n_runs": int(len(df))}

@@ -1,12 +1,15 @@
-"""The derived tables of the speed-against-error study: Pareto front, summary, budgets, and the
+"""The derived tables of the speed-against-error study: summary, Pareto front, budgets, and the
 study's section of results/REPORT.md.
 
 :func:`summarise` turns the per-run table ``pareto.csv`` (one row per configuration and
-validation case) into ``summary.csv`` (one row per configuration: median times, mean and max
-errors over the cases, the front flag); :func:`pareto_front` marks the configurations that no
-other is both faster and more accurate than; :func:`budget_table` gives the most accurate
-configuration for each time budget per update, :func:`budget_markdown` as Markdown for
-REPORT.md, whose section :func:`report_section` writes from ``summary.csv`` only.
+validation case) into ``summary.csv`` (one row per configuration: median times, precompute
+and memory; mean and max errors over the small-strain cases (force control); the error on
+each case as ``error.<case>``; the front flag); :func:`pareto_front` marks the configurations
+that no other is both faster and more accurate than; :func:`budget_table` gives the most
+accurate configuration for each time budget per update (over the small-strain mean), and
+:func:`case_budgets` the same for each case on its own (``budgets.csv``);
+:func:`report_section` writes the study's section of REPORT.md from ``summary.csv`` and
+``budgets.csv`` only.
 """
 
 from __future__ import annotations
@@ -16,17 +19,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-__all__ = [
-    "BUDGETS",
-    "pareto_front",
-    "summarise",
-    "budget_table",
-    "budget_markdown",
-    "report_section",
-]
+__all__ = ["BUDGETS", "pareto_front", "summarise", "budget_table", "case_budgets",
+           "budget_markdown", "report_section", "fmt_time", "fmt_bytes"]
 
-#: time budgets per update (s) of the REPORT.md table
-BUDGETS = (1e-3, 1e-2, 1e-1, 1.0)
+#: time budgets per update (s)
+BUDGETS = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
+
+_DESC = ("config", "kind", "closure", "calibrated", "level", "order", "heat", "sweeps",
+         "safety", "integrator", "fem", "n_layers")
 
 
 def pareto_front(times, errors) -> np.ndarray:
@@ -46,89 +46,183 @@ def pareto_front(times, errors) -> np.ndarray:
     return mask
 
 
+def _small_strain(rows: pd.DataFrame) -> pd.Series:
+    """The rows of the small-strain (force-controlled) cases."""
+    if "control" not in rows:
+        return pd.Series(True, index=rows.index)
+    return rows["control"].fillna("force") == "force"
+
+
 def summarise(rows: pd.DataFrame) -> pd.DataFrame:
-    """One row per configuration: median times, mean/max errors over the scenes, front flag."""
+    """One row per configuration: median times, precompute and memory over its cases; mean /
+    max error over the small-strain cases; ``error.<case>`` per case; complete and front
+    flags (complete: every small-strain case ok)."""
     ok = rows[rows["status"] == "ok"]
-    desc = [c for c in ("config", "kind", "closure", "calibrated", "level", "heat", "sweeps",
-                        "safety", "integrator", "fem", "n_layers") if c in rows]
-    agg = ok.groupby("config").agg(
-        time_update=("time_update", "median"), time_step=("time_step", "median"),
-        time_curve=("time_curve", "median"), error=("error", "mean"),
-        error_max=("error", "max"), contact_error=("contact_abs", "mean"),
-        curve_error=("curve_rms", "mean"), n_scenes=("scene", "count")).reset_index()
-    first = rows.drop_duplicates("config")[desc]
-    out = first.merge(agg, on="config", how="inner")
-    n_all = rows.groupby("config")["scene"].count().rename("n_runs").reset_index()
-    out = out.merge(n_all, on="config")
-    out["complete"] = out["n_scenes"] == out["n_runs"]
+    small = ok[_small_strain(ok)]
+    desc = [c for c in _DESC if c in rows]
+    cols = {"time_update": ("time_update", "median"), "time_step": ("time_step", "median"),
+            "time_curve": ("time_curve", "median")}
+    for c in ("time_precompute", "memory_bytes", "memory_precompute_bytes"):
+        if c in ok:
+            cols[c] = (c, "median")
+    times = ok.groupby("config").agg(**cols)
+    errs = small.groupby("config").agg(
+        error=("error", "mean"), error_max=("error", "max"),
+        contact_error=("contact_abs", "mean"), curve_error=("curve_rms", "mean"),
+        n_scenes=("scene", "count"))
+    out = rows.drop_duplicates("config")[desc].set_index("config")
+    out = out.join(times, how="inner").join(errs, how="left")
+    out["n_scenes"] = out["n_scenes"].fillna(0).astype(int)
+    n_all = rows[_small_strain(rows)].groupby("config")["scene"].count().rename("n_runs")
+    out = out.join(n_all, how="left")
+    out["n_runs"] = out["n_runs"].fillna(0).astype(int)
+    for case in dict.fromkeys(rows["scene"]):
+        e = ok[ok["scene"] == case].set_index("config")["error"]
+        out[f"error.{case}"] = e.reindex(out.index)
+    out = out.reset_index()
+    out["complete"] = (out["n_scenes"] == out["n_runs"]) & (out["n_runs"] > 0)
     out["front"] = pareto_front(out["time_update"], np.where(out["complete"], out["error"],
                                                              np.nan))
     return out.sort_values("time_update").reset_index(drop=True)
 
 
-def budget_table(summary: pd.DataFrame, budgets=BUDGETS, time_column: str = "time_update"
-                 ) -> pd.DataFrame:
-    """For each budget (s per update): the most accurate complete configuration within it."""
+def budget_table(summary: pd.DataFrame, budgets=BUDGETS, time_column: str = "time_update",
+                 error_column: str = "error") -> pd.DataFrame:
+    """For each budget (s per update): the most accurate configuration within it (complete
+    ones only when ``error_column`` is the small-strain mean)."""
     rows = []
-    s = summary[summary["complete"]] if "complete" in summary else summary
+    s = summary
+    if error_column == "error" and "complete" in s:
+        s = s[s["complete"].astype(str).str.lower().isin(("true", "1"))]
+    s = s[np.isfinite(s[error_column].astype(float))]
     for b in budgets:
         fit = s[s[time_column] <= b]
         if len(fit) == 0:
             rows.append({"budget_s": b, "config": "(none)", "error": np.nan,
                          time_column: np.nan})
             continue
-        best = fit.loc[fit["error"].idxmin()]
-        rows.append({"budget_s": b, "config": best["config"], "error": float(best["error"]),
-                     time_column: float(best[time_column])})
+        best = fit.loc[fit[error_column].astype(float).idxmin()]
+        rows.append({"budget_s": b, "config": best["config"],
+                     "error": float(best[error_column]), time_column: float(best[time_column])})
     return pd.DataFrame(rows)
 
 
+def case_budgets(rows: pd.DataFrame, budgets=BUDGETS) -> pd.DataFrame:
+    """budgets.csv: for each case and budget, the most accurate configuration whose update
+    (``config``) or whose single step (``config_step``) fits the budget, with its error."""
+    out = []
+    ok = rows[rows["status"] == "ok"]
+    for case in dict.fromkeys(rows["scene"]):
+        sc = ok[ok["scene"] == case]
+        for b in budgets:
+            r = {"scene": case, "budget_s": b}
+            for col, tag in (("time_update", ""), ("time_step", "_step")):
+                fit = sc[sc[col] <= b]
+                if len(fit):
+                    best = fit.loc[fit["error"].idxmin()]
+                    r.update({f"config{tag}": best["config"], f"error{tag}": best["error"],
+                              f"time{tag}": best[col]})
+                else:
+                    r.update({f"config{tag}": "(none)", f"error{tag}": np.nan,
+                              f"time{tag}": np.nan})
+            out.append(r)
+    return pd.DataFrame(out)
+
+
 def budget_markdown(summary: pd.DataFrame, budgets=BUDGETS) -> str:
-    """The REPORT.md table: budget, model (update = to equilibrium), and per-step reading."""
+    """The small-strain budget table: budget, model (update = new equilibrium), and the
+    per-step reading."""
     t1 = budget_table(summary, budgets, "time_update")
     t2 = budget_table(summary, budgets, "time_step")
     lines = ["| budget per update | most accurate model (update = new equilibrium) | error "
              "| time | most accurate model (update = one time step) | error |",
              "|---|---|---|---|---|---|"]
     for (_, a), (_, b) in zip(t1.iterrows(), t2.iterrows(), strict=True):
-        lines.append(f"| {_fmt_time(a['budget_s'])} | {a['config']} | {_pct(a['error'])} | "
-                     f"{_fmt_time(a['time_update'])} | {b['config']} | {_pct(b['error'])} |")
+        lines.append(f"| {fmt_time(a['budget_s'])} | {a['config']} | {_pct(a['error'])} | "
+                     f"{fmt_time(a['time_update'])} | {b['config']} | {_pct(b['error'])} |")
+    return "\n".join(lines)
+
+
+def _case_markdown(budgets: pd.DataFrame) -> str:
+    cases = list(dict.fromkeys(budgets["scene"]))
+    lines = ["| budget per update | " + " | ".join(cases) + " |",
+             "|---|" + "---|" * len(cases)]
+    for b in dict.fromkeys(budgets["budget_s"]):
+        cells = []
+        for c in cases:
+            r = budgets[(budgets["scene"] == c) & (budgets["budget_s"] == b)].iloc[0]
+            cells.append("-" if r["config"] == "(none)" else
+                         f"{r['config']} ({_pct(r['error'])})")
+        lines.append(f"| {fmt_time(b)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
 def report_section(study_dir="results/pareto") -> str:
     """The ``## Speed against error`` section of results/REPORT.md, from
-    ``<study_dir>/summary.csv`` only ('' when the study has not been run)."""
+    ``<study_dir>/summary.csv`` (and ``budgets.csv``) only ('' when the study has not been
+    run)."""
     path = Path(study_dir) / "summary.csv"
     if not path.exists():
         return ""
     s = pd.read_csv(path)
+    cases = [c[len("error."):] for c in s.columns if c.startswith("error.")]
     lines = [f"## Speed against error (results/{Path(study_dir).name})", "",
-             "Error: mean relative RMS surface-displacement error over the validation scenes "
-             "against the finest SVK FEM (docs/SPEED_VS_ERROR.md). Update: from rest to the new "
-             "equilibrium (surface models) or one FEM solve.", "",
-             budget_markdown(s), "",
-             "| configuration | time per update | time per step | error (mean) | error (max) "
-             "| contact error | front |", "|---|---|---|---|---|---|---|"]
+             "Error: relative RMS surface-displacement error against the reference "
+             "(docs/SPEED_VS_ERROR.md: SVK P2 for the force cases, neo-Hookean P2 for the "
+             "indentation); `error` is the mean over the small-strain (force) cases. Update: "
+             "from rest to the new equilibrium (surface models, co-rotational FEM) or one "
+             "linear solve; precompute is paid once, before the first update.", "",
+             budget_markdown(s), ""]
+    bpath = Path(study_dir) / "budgets.csv"
+    if bpath.exists():
+        b = pd.read_csv(bpath)
+        if len(b) and "scene" in b:
+            lines += ["Most accurate model within each budget per update, case by case "
+                      "(error):", "", _case_markdown(b), ""]
+    head = ("| configuration | precompute | memory | time per update | time per step "
+            "| error (mean) | error (max) | " + " | ".join(cases) + " | front |")
+    lines += [head, "|---|---|---|---|---|---|---|" + "---|" * len(cases) + "---|"]
     for _, r in s.iterrows():
-        lines.append(f"| {r['config']} | {_fmt_time(r['time_update'])} | "
-                     f"{_fmt_time(r['time_step'])} | {_pct(r['error'])} | "
-                     f"{_pct(r['error_max'])} | {_pct(r['contact_error'])} | "
+        per_case = " | ".join(_pct(r.get(f"error.{c}", np.nan)) for c in cases)
+        lines.append(f"| {r['config']} | {fmt_time(r.get('time_precompute', np.nan))} | "
+                     f"{fmt_bytes(r.get('memory_bytes', np.nan))} | "
+                     f"{fmt_time(r['time_update'])} | {fmt_time(r['time_step'])} | "
+                     f"{_pct(r['error'])} | {_pct(r['error_max'])} | {per_case} | "
                      f"{'yes' if str(r['front']).lower() in ('true', '1') else ''} |")
     return "\n".join(lines) + "\n"
 
 
 def _pct(x) -> str:
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return "-"
     return "-" if not np.isfinite(x) else f"{100 * x:.1f} %"
 
 
-def _fmt_time(t) -> str:
+def fmt_time(t) -> str:
+    """A wall time (s) as text: us, ms or s."""
+    try:
+        t = float(t)
+    except (TypeError, ValueError):
+        return "-"
     if not np.isfinite(t):
         return "-"
+    if t == 0:
+        return "0"
     if t < 1e-3:
-        return f"{t * 1e6:.0f} us"
+        return f"{t * 1e6:.3g} us"
     if t < 1:
         return f"{t * 1e3:.3g} ms"
     return f"{t:.3g} s"
 
 
+def fmt_bytes(b) -> str:
+    """A size (bytes) as text: kB or MB."""
+    try:
+        b = float(b)
+    except (TypeError, ValueError):
+        return "-"
+    if not np.isfinite(b):
+        return "-"
+    return f"{b / 1e3:.0f} kB" if b < 1e6 else f"{b / 1e6:.3g} MB"
