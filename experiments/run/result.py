@@ -11,7 +11,8 @@ __all__ = ["RunResult", "CURVE_COLUMNS", "CURVE_MODELS", "empty_curves"]
 #: columns of curves.csv (a run's curves without the run_id)
 CURVE_COLUMNS = ["run_id", "model", "time", "force", "displacement"]
 #: allowed values of curves.csv's model column
-CURVE_MODELS = ("hca", "mass_spring", "fem_linear", "fem_svk")
+CURVE_MODELS = ("hca", "mass_spring", "fem_linear", "fem_svk", "fem_neo_hookean",
+                "condensed_linear", "fem_corotational")
 
 
 @dataclass(frozen=True)

@@ -13,8 +13,10 @@ from experiments.calibration.staircase import quasi_static_response
 from experiments.calibration.target import Reference
 from experiments.catalogue import SHIPPED_SCENES, SHIPPED_SWEEPS
 from experiments.scene.scene import load_scene
+from experiments.studies.pareto import fem as FM
 from experiments.studies.pareto import measure as PM
 from experiments.studies.pareto import study as PS
+from experiments.studies.pareto import surface as SU
 from experiments.studies.pareto import tables as PA
 from experiments.sweep.sweep import load_sweep
 
@@ -46,6 +48,7 @@ def test_summary_and_budget_table():
     s = PA.summarise(_rows())
     by = s.set_index("config")
     assert_allclose(by.loc["mid", "error"], 0.205)
+    assert_allclose(by.loc["mid", "error.b"], 0.21)
     assert not by.loc["bad", "complete"]
     assert by["front"].to_dict() == {"fast": True, "mid": True, "bad": False, "slow": True}
     b = PA.budget_table(s, (1e-4, 1e-3, 1e-2, 1.0))
@@ -53,15 +56,37 @@ def test_summary_and_budget_table():
     md = PA.budget_markdown(s, (1e-4, 1e-3, 1e-2, 1.0))
     assert md.count("\n") == 5
     assert "| 1 ms | fast | 50.5 %" in md
+    assert PA.BUDGETS == (1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
+
+
+def test_case_budgets_and_the_small_strain_mean():
+    """Each case has its own budget winner; the summary's mean error is over the force
+    (small-strain) cases only, the indentation case is its own column."""
+    rows = _rows()
+    ind = rows[rows["scene"] == "a"].assign(scene="indent", control="displacement")
+    ind.loc[ind["config"] == "slow", "error"] = 0.9  # slow is bad at the indentation
+    rows = pd.concat([rows.assign(control="force"), ind], ignore_index=True)
+    s = PA.summarise(rows).set_index("config")
+    assert_allclose(s.loc["slow", "error"], 0.055)  # (0.05 + 0.06) / 2: not the indentation
+    assert_allclose(s.loc["slow", "error.indent"], 0.9)
+    b = PA.case_budgets(rows, (1e-3, 1.0)).set_index(["scene", "budget_s"])
+    assert b.loc[("a", 1.0), "config"] == "slow"
+    assert b.loc[("indent", 1.0), "config"] == "mid"
+    assert b.loc[("indent", 1e-3), "config"] == "fast"
+    assert b.loc[("indent", 1e-3), "config_step"] == "mid"  # mid's step (1e-4 s) fits
 
 
 def test_the_study_is_data():
-    """pareto.toml holds the configurations x cases of docs/SPEED_VS_ERROR.md."""
+    """pareto.toml holds the configurations x cases of docs/SPEED_VS_ERROR.md, measured
+    against the P2 reference of the convergence study (SVK; neo-Hookean for the
+    indentation)."""
     sw = load_sweep(SHIPPED_SWEEPS / "pareto.toml")
     configs = list(dict.fromkeys(s["study.config"] for s in sw.scenes))
-    assert len(configs) == 22
+    assert len(configs) == 25
     assert configs[:2] == ["A-paper", "A-cal"]
-    assert len(sw.scenes) == 22 * 4
+    assert {"condensed-P1", "condensed-P2", "corotational-P1", "corotational-P2",
+            "fem-linear-prefactored-P2"} <= set(configs)
+    assert len(sw.scenes) == 25 * 4
     assert {s["study.kind"] for s in sw.scenes} == {"pareto"}
     by = {(s["study.config"], s["study.case"]): s for s in sw.scenes}
     s = by[("A-cal-relax5-L1", "tensile_large")]
@@ -69,13 +94,20 @@ def test_the_study_is_data():
         "relaxation", 5, 1)
     assert (s["load.direction"], s["load.peak"], s["model.calibration"]) == (
         "tensile", 0.2, "pareto-A")
-    assert by[("fem-svk-L0-2layers", "compressive_small")]["references.n_layers"] == 2
-    ref = PM.reference_scene(by[("fem-svk-L0-2layers", "compressive_small")])
-    assert (ref["references.level"], ref["references.n_layers"], ref["geometry.level"]) == (
-        1, 3, 0)
+    c = by[("condensed-P2", "indentation_6mm")]
+    assert (c["study.model"], c["references.order"], c["load.control"], c["load.peak"]) == (
+        "condensed_linear", 2, "displacement", 0.006)
+    assert c["study.reference.model"] == "neo_hookean"
+    ref = PM.reference_scene(by[("fem-svk-P1", "compressive_small")])
+    from reference_fem import REFERENCE
+
+    assert (ref["references.level"], ref["references.n_layers"], ref["references.order"],
+            ref["references.grading"], ref["geometry.level"]) == (
+        0, REFERENCE["n_layers"], REFERENCE["order"], REFERENCE["grading"], 0)
+    assert by[("fem-svk-P1", "compressive_small")]["study.reference.model"] == "svk"
     assert ref["study.kind"] == "scene"
     quick = load_sweep(SHIPPED_SWEEPS / "pareto.toml", quick=True)
-    assert len(quick.scenes) == 5 * 2
+    assert len(quick.scenes) == 6 * 2
     cal = load_sweep(SHIPPED_SWEEPS / "pareto_calibration.toml")
     assert sorted(s["study.record"] for s in cal.scenes) == ["pareto-A", "pareto-M", "pareto-T"]
     assert {c["name"] for c in cal.scenes[0]["study.held_out"]} == {
@@ -90,6 +122,10 @@ def small_scene():
                                  "study.repeats": 1})
 
 
+def _ident(mesh, U):
+    return np.asarray(U)
+
+
 @pytest.mark.parametrize("scale", [1.0, 1.1])
 def test_surface_run_against_a_model_made_reference(small_scene, scale):
     cm = CaseModel(small_scene, "A")
@@ -98,15 +134,64 @@ def test_surface_run_against_a_model_made_reference(small_scene, scale):
         warnings.simplefilter("ignore")
         d, U, _ = quasi_static_response(cm.model(), (0.01, 0.02), down)
         ref = Reference("self", np.array([0.01, 0.02]), scale * d, scale * U, down)
-        r = PM.surface_run(small_scene, ref, np.asarray(cm.mesh.points))
+        r = SU.surface_run(small_scene, ref.forces, down, "force", _ident)
+    e = PM.run_errors("force", r["response"], r["U"], ref)
     assert r["status"] == "ok"
     assert r["equilibrium"]
     rel = np.sqrt(np.mean(np.sum(U**2, axis=1))) / abs(d[-1])  # rms |u| / |u_contact|
-    assert_allclose(r["field_rms"], (1.0 - 1.0 / scale) * rel, atol=1e-5)
-    assert_allclose(r["contact"], 1.0 / scale - 1.0, atol=1e-5)
+    assert_allclose(e["field_rms"], (1.0 - 1.0 / scale) * rel, atol=1e-5)
+    assert_allclose(e["contact"], 1.0 / scale - 1.0, atol=1e-5)
     assert r["time_update"] > 0
     assert r["time_step"] > 0
+    assert r["time_precompute"] > 0
+    assert r["memory_bytes"] > 0
     assert r["n_nodes"] == 102
+
+
+@pytest.mark.parametrize("scale", [1.0, 1.25])
+def test_displacement_controlled_surface_run(small_scene, scale):
+    """Under displacement control the staircase prescribes the contact and reads the force;
+    against a reference made of the model's own answer, with its forces scaled, the contact
+    error is the relative force error 1/scale - 1 and the field error is 0."""
+    sc = load_scene({**small_scene.given, "load.control": "displacement"})
+    down = np.array([0.0, 0.0, -1.0])
+    levels = np.array([5e-4, 1e-3])
+    r = SU.surface_run(sc, levels, down, "displacement", _ident)
+    assert r["status"] == "ok", r["message"]
+    f = r["response"]
+    assert 0 < f[0] < f[1]  # the reaction grows with the indentation
+    ref = Reference("self", scale * f, levels, r["U"], down)
+    e = PM.run_errors("displacement", f, r["U"], ref)
+    assert_allclose(e["contact"], 1.0 / scale - 1.0, atol=1e-12)
+    assert_allclose(e["curve_rms"], abs(1.0 / scale - 1.0) * np.sqrt(np.mean(f**2)) / f[-1],
+                    atol=1e-12)
+    assert e["field_rms"] == 0.0
+    c = CaseModel(sc).model().contact
+    assert_allclose(r["U"][c] @ down, levels[-1], rtol=1e-9)  # the contact is prescribed
+
+
+def test_fem_configurations_agree_on_the_linear_answer(small_scene):
+    """condensed_linear and fem_linear_prefactored give the linear FEM answer (the same
+    field to round-off) and record their precompute and memory; co-rotational FEM is
+    close to it at this load, with its implicit step timed."""
+    sc = load_scene({**small_scene.given, "references.order": 1, "references.n_layers": 2,
+                     "load.peak": 0.05})
+    levels = np.array([0.025, 0.05])
+    out = {}
+    for kind in ("fem_linear", "fem_linear_prefactored", "condensed_linear",
+                 "fem_corotational"):
+        s = load_scene({**sc.given, "study.model": kind})
+        out[kind] = FM.fem_run(s, levels, _ident)
+    U = out["fem_linear"]["U"]
+    for kind in ("fem_linear_prefactored", "condensed_linear"):
+        assert np.abs(out[kind]["U"] - U).max() <= 1e-10 * np.abs(U).max()
+        assert_allclose(out[kind]["response"], out["fem_linear"]["response"], rtol=1e-10)
+        assert out[kind]["time_precompute"] > 0 and out[kind]["memory_bytes"] > 0
+        assert out[kind]["time_update"] < out[kind]["time_precompute"]
+    cr = out["fem_corotational"]
+    assert 0 < np.abs(cr["U"] - U).max() < 0.05 * np.abs(U).max()
+    assert cr["time_step"] > 0 and cr["factorisations"] >= 1
+    assert np.all(np.isfinite(cr["response"]))  # the staircase curve (study.fem_curve)
 
 
 def test_finishing_step_builds_the_tables_from_stored_runs(tmp_path):
@@ -142,6 +227,7 @@ def test_finishing_step_builds_the_tables_from_stored_runs(tmp_path):
     assert_allclose(rows["contact_abs"][:3], 0.01)
     assert rows["kind"].tolist() == ["surface", "surface", "fem", "fem"]
     assert rows["fem"].fillna("").tolist() == ["", "", "linear", "linear"]
+    assert rows["control"].tolist() == ["force"] * 4
     summary = pd.read_csv(tmp_path / "summary.csv").set_index("config")
     assert_allclose(summary.loc["A-paper", "error"], 0.15)
     assert bool(summary.loc["A-paper", "complete"])
@@ -174,4 +260,4 @@ def test_report_section_from_summary_file(tmp_path):
     text = PA.report_section(tmp_path / "pareto")
     assert text.startswith("## Speed against error")
     assert "| 10 ms | mid | 20.5 %" in text
-    assert "| slow | 500 ms |" in text
+    assert "| slow | - | - | 500 ms |" in text

@@ -49,7 +49,7 @@ from experiments.studies.pareto.changes import (
     rescaled_calibration,
 )
 
-__all__ = ["settle_index", "run_invalidation"]
+__all__ = ["settle_index", "Setting", "adapt_surface", "adapt_fem", "run_invalidation"]
 
 
 def settle_index(dist, tol: float) -> int:
@@ -63,7 +63,7 @@ def _rms(U, V, s) -> float:
     return float(np.sqrt(np.mean(np.sum((np.asarray(U) - np.asarray(V)) ** 2, axis=1))) / s)
 
 
-class _Setting:
+class Setting:
     """The two states of a run: problems, references, node maps (built once per run)."""
 
     def __init__(self, scene):
@@ -116,8 +116,11 @@ class _Setting:
         return _rms(U_nodes, self.ref1, self.s)
 
 
-def _surface(setting: _Setting) -> dict:
-    """A surface model: equilibrium before, rebuild, steps after; errors per step."""
+def adapt_surface(setting: Setting) -> dict:
+    """A surface model: equilibrium before, rebuild, steps after. Returns the errors
+    against the post-change reference per step (``errors``, from the carried state on), the
+    distance to the last state (``dist``), the cumulative step wall times (``cum``), the
+    rebuild time, the final field ``U_post`` at the evaluation nodes."""
     from heatsim.dynamics.integrate import equilibrium_reached
 
     scene, kind = setting.scene, setting.kind
@@ -191,6 +194,7 @@ def _surface(setting: _Setting) -> dict:
     cum = np.r_[0.0, np.cumsum(walls[:k])]
     return {"status": status, "e_pre": e_pre, "e_stale": float(e[0]), "e_post": float(e[-1]),
             "dist": d, "errors": e, "cum": cum, "t_rebuild": t_rebuild, "n_steps": k,
+            "U_post": m1.state.P[sel] - X1,
             "time_step": float(np.median(walls[:k])) if k else np.nan}
 
 
@@ -205,8 +209,9 @@ def _with_heat(cm, old):
                             heat_solve=old.heat)
 
 
-def _fem(setting: _Setting) -> dict:
-    """An FEM model: the answer before, then redo what the change invalidated and update."""
+def adapt_fem(setting: Setting) -> dict:
+    """An FEM model: the answer before, then redo what the change invalidated and update
+    (the keys of :func:`adapt_surface`; two "steps": the stale answer and the update)."""
     from experiments.run.build import build_contact, build_mesh
     from experiments.run.references import fem_problem
     from experiments.studies.pareto.fem_models import fem_model
@@ -241,6 +246,7 @@ def _fem(setting: _Setting) -> dict:
     return {"status": "ok", "e_pre": e_pre, "e_stale": e_stale, "e_post": e_post,
             "dist": np.array([_rms(U0n, U1n, setting.s), 0.0]),
             "errors": np.array([e_stale, e_post]), "cum": np.array([0.0, t_update]),
+            "U_post": U1n,
             "t_rebuild": t_rebuild, "n_steps": 1, "time_step": t_update}
 
 
@@ -249,8 +255,8 @@ def run_invalidation(scene) -> RunResult:
     (e_pre, e_stale, e_post, n_steps, accurate_steps), ``time.first_accurate``,
     ``time.within``, ``time.rebuild``, ``time.step`` (s); status ok, no_equilibrium or
     unstable."""
-    setting = _Setting(scene)
-    r = _surface(setting) if scene["study.model"] == "surface" else _fem(setting)
+    setting = Setting(scene)
+    r = adapt_surface(setting) if scene["study.model"] == "surface" else adapt_fem(setting)
     band, limit = scene["study.accurate_band"], scene["study.accurate_error"]
     k = settle_index(r["dist"], band * r["e_post"])
     k_abs = settle_index(r["errors"], limit)

@@ -77,10 +77,12 @@ def _staircase(model, levels, direction, hold, control):
 def _build(cm, repeats):
     """(models, build times): ``repeats`` fresh models, each construction timed."""
     models, walls = [], []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        models.append(cm.model())
-        walls.append(time.perf_counter() - t0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            models.append(cm.model())
+            walls.append(time.perf_counter() - t0)
     return models, walls
 
 
@@ -88,9 +90,11 @@ def _memory(cm) -> int:
     """Bytes numpy allocates while building one model (tracemalloc, net of frees)."""
     tracemalloc.start()
     try:
-        a0 = tracemalloc.get_traced_memory()[0]
-        m = cm.model()
-        a1 = tracemalloc.get_traced_memory()[0]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            a0 = tracemalloc.get_traced_memory()[0]
+            m = cm.model()
+            a1 = tracemalloc.get_traced_memory()[0]
     finally:
         tracemalloc.stop()
     del m
@@ -107,7 +111,9 @@ def surface_run(scene, levels, direction, control: str, at_eval) -> dict:
     """
     hold, repeats = scene["study.hold"], scene["study.repeats"]
     cm = CaseModel(scene)
-    model = cm.model()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = cm.model()
     t0 = time.perf_counter()
     resp, _, traj_c = _staircase(model, levels, direction, hold, control)
     t_curve = time.perf_counter() - t0
