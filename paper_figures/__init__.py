@@ -42,10 +42,11 @@ __all__ = [
 
 #: the figures drawn from the sweeps' result sets, in drawing (and report) order
 CORE_MODULES = ("fig3", "fig4", "fig5", "profiles", "error_maps", "heatmap")
-#: every figure module of this package, in drawing (and report) order: the core figures and
-#: the speed-against-error figure (from ``results/pareto/summary.csv``). A module listed here
+#: every figure module of this package, in drawing (and report) order: the core figures, the
+#: speed-against-error figure (from ``results/pareto/summary.csv``) and the invalidation
+#: figure (``results/pareto_invalidation/invalidation_summary.csv``). A module listed here
 #: that cannot be imported is an error naming it, never a missing figure.
-MODULES = CORE_MODULES + ("pareto",)
+MODULES = CORE_MODULES + ("pareto", "invalidation")
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "out"
 

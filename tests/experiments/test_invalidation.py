@@ -129,3 +129,43 @@ def test_a_surface_model_stepped_after_the_change_reaches_the_fresh_equilibrium(
     scale = np.abs(U).max()
     assert np.abs(r["U_post"] - U).max() <= 1e-4 * scale
     assert r["n_steps"] > 1 and r["dist"][0] > 0  # it had to move
+
+
+def _summary_rows():
+    import pandas as pd
+
+    rows = []
+    for cfg, model, times in (("A-cal", "surface", (0.02, 0.0, 0.01)),
+                              ("condensed-P2", "condensed_linear", (5.0, 6.0, 1.5))):
+        for ch, t in zip(CH.CHANGES, times, strict=True):
+            rows.append({"config": cfg, "model": model, "change": ch, "status": "ok",
+                         "e_post": 0.2 if model == "surface" else 0.004,
+                         "time_first_accurate": t,
+                         "time_within": np.nan if model == "surface" else t})
+    rows.append({"config": "T-cal", "model": "surface", "change": "cut", "status": "unstable",
+                 "e_post": np.nan, "time_first_accurate": np.nan, "time_within": np.nan})
+    return pd.DataFrame(rows)
+
+
+def test_invalidation_summary_report_and_figure(tmp_path):
+    """The summary pivots per model and change (a run that is not ok leaves a gap), the
+    report states it, the figure reads the summary file only."""
+    from experiments.studies.pareto import invalidation_study as IS
+    from paper_figures import invalidation as fig
+    from paper_figures.io import MissingResults
+
+    s = IS.summary(_summary_rows()).set_index("config")
+    assert s.loc["condensed-P2", "time.cut"] == 6.0
+    assert s.loc["A-cal", "time.cut"] == 0.0
+    assert np.isnan(s.loc["T-cal", "time.cut"])
+    d = tmp_path / "pareto_invalidation"
+    d.mkdir()
+    assert IS.report_section(d) == ""
+    s.reset_index().to_csv(d / "invalidation_summary.csv", index=False)
+    text = IS.report_section(d)
+    assert "| condensed-P2 | 5 s (0.4 %) | 6 s (0.4 %) | 1.5 s (0.4 %) | 5 s |" in text
+    assert "| A-cal | 20 ms (20.0 %) | 0 (20.0 %) | 10 ms (20.0 %) | never |" in text
+    files = fig.draw(tmp_path, tmp_path / "out")
+    assert {p.suffix for p in files} >= {".png", ".pdf"}
+    with pytest.raises(MissingResults, match="invalidation_summary.csv"):
+        fig.draw(tmp_path / "nothing", tmp_path / "out")

@@ -83,12 +83,13 @@ def test_missing_run_is_named_with_its_parameter(results, tmp_path):
 def test_empty_results_dir_lists_every_figure(tmp_path):
     from paper_figures import CORE_MODULES, MODULES, MissingResults, draw_all
 
-    assert MODULES == (*CORE_MODULES, "pareto")  # every figure module, listed, none optional
+    assert MODULES == (*CORE_MODULES, "pareto", "invalidation")  # every module, none optional
     with pytest.raises(MissingResults) as info:
         draw_all(tmp_path, tmp_path / "out")
     assert set(info.value.missing) == set(MODULES)
     assert all("no such file" in m for fig in CORE_MODULES for m in info.value.missing[fig])
     assert str(tmp_path / "pareto" / "summary.csv") in info.value.missing["pareto"][0]
+    assert "invalidation_summary.csv" in info.value.missing["invalidation"][0]
 
 
 def test_fig5_selects_paper_dampings_in_scene_units(results):
@@ -164,7 +165,7 @@ def test_paper_figures_imports_no_solver_module():
                           cwd=REPO, timeout=120)
     assert proc.returncode == 0, proc.stderr
     n, _, bad = proc.stdout.strip().partition(" ")
-    assert n == "7"
+    assert n == "8"
     assert bad == "", f"paper_figures imported {bad}"
 
 
