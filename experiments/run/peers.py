@@ -10,14 +10,14 @@ a scene (docs/FEM.md "Peers a practitioner would pick instead").
   :class:`reference_fem.ForceLoad`; displacement control: the patch prescribed as
   :class:`reference_fem.DisplacementLoad`). The load path is linear, ``n_steps = 1``.
 - ``"corotational"`` -> ``fem_corotational``: :func:`reference_fem.solve_corotational`, the
-  quasi-static co-rotational solve along ``references.corotational_steps`` equal load steps,
-  tangent ``"auto"`` (the factorised tangent is kept while the residual falls by 4x per
-  iteration; the equilibrium is the same to the solver's rtol 1e-8 with any tangent).
+  quasi-static co-rotational solve along ``references.corotational_steps`` equal load
+  steps, tangent ``"auto"`` (the factorised tangent is kept while the residual falls by 4x
+  per iteration; the equilibrium is the same to the solver's rtol 1e-8 with any tangent).
 
 Both return a :class:`reference_fem.FEMResult` like the other references (cached by
-experiments.run.fem_cache). ``info`` carries the cost: for the condensed peer ``seconds_precompute`` and
-``bytes_precompute`` (assembly + factorisation + columns; the LU factor and the columns), for
-the co-rotational peer its ``factorisations``.
+experiments.run.fem_cache). ``info`` carries the cost: for the condensed peer
+``seconds_precompute`` and ``bytes_precompute`` (assembly + factorisation + columns; the LU
+factor and the columns), for the co-rotational peer its ``factorisations``.
 """
 
 from __future__ import annotations

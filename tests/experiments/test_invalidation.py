@@ -40,7 +40,8 @@ def _scene(change, model="surface", **over):
 def test_the_study_is_data():
     sw = load_sweep(SHIPPED_SWEEPS / "pareto_invalidation.toml")
     configs = list(dict.fromkeys(s["study.config"] for s in sw.scenes))
-    assert len(configs) == 11 and len(sw.scenes) == 33
+    assert len(configs) == 11
+    assert len(sw.scenes) == 33
     assert {s["study.change"] for s in sw.scenes} == set(CH.CHANGES)
     s = sw.scenes[0]
     assert (s["study.reference.order"], s["study.reference.grading"], s["load.peak"]) == (
@@ -104,7 +105,8 @@ def test_fem_models_adapt_to_the_post_change_linear_answer(change):
             p1 = fem_problem(after, m1, build_contact(after, m1))
         lin = solve(p1, "linear", cache=False).surface_displacement[-1][st.fem_ids[st.nodes]]
         assert np.abs(r["U_post"] - lin).max() <= 1e-10 * np.abs(lin).max()
-        assert r["t_rebuild"] > 0 and r["e_stale"] > r["e_post"]
+        assert r["t_rebuild"] > 0
+        assert r["e_stale"] > r["e_post"]
 
 
 @pytest.mark.parametrize("change", ["stiffness", "cut"])
@@ -128,7 +130,8 @@ def test_a_surface_model_stepped_after_the_change_reaches_the_fresh_equilibrium(
     U = U[st.net_index[st.nodes]]
     scale = np.abs(U).max()
     assert np.abs(r["U_post"] - U).max() <= 1e-4 * scale
-    assert r["n_steps"] > 1 and r["dist"][0] > 0  # it had to move
+    assert r["n_steps"] > 1
+    assert r["dist"][0] > 0
 
 
 def _summary_rows():

@@ -82,18 +82,20 @@ def test_the_study_is_data():
     indentation)."""
     sw = load_sweep(SHIPPED_SWEEPS / "pareto.toml")
     configs = list(dict.fromkeys(s["study.config"] for s in sw.scenes))
-    assert len(configs) == 25
+    assert len(configs) == 21
     assert configs[:2] == ["A-paper", "A-cal"]
     assert {"condensed-P1", "condensed-P2", "corotational-P1", "corotational-P2",
             "fem-linear-prefactored-P2"} <= set(configs)
-    assert len(sw.scenes) == 25 * 4
+    assert len(sw.scenes) == 21 * 3
     assert {s["study.kind"] for s in sw.scenes} == {"pareto"}
     by = {(s["study.config"], s["study.case"]): s for s in sw.scenes}
-    s = by[("A-cal-relax5-L1", "tensile_large")]
+    s = by[("A-cal-relax5", "compressive_large")]
     assert (s["model.heat"], s["model.relaxation_sweeps"], s["geometry.level"]) == (
-        "relaxation", 5, 1)
+        "relaxation", 5, 0)
     assert (s["load.direction"], s["load.peak"], s["model.calibration"]) == (
-        "tensile", 0.2, "pareto-A")
+        "compressive", 0.2, "pareto-A")
+    assert by[("A-cal-L1", "compressive_small")]["geometry.level"] == 1
+    assert {sc["references.svk_steps"] for sc in sw.scenes} == {4}
     c = by[("condensed-P2", "indentation_6mm")]
     assert (c["study.model"], c["references.order"], c["load.control"], c["load.peak"]) == (
         "condensed_linear", 2, "displacement", 0.006)
@@ -186,11 +188,13 @@ def test_fem_configurations_agree_on_the_linear_answer(small_scene):
     for kind in ("fem_linear_prefactored", "condensed_linear"):
         assert np.abs(out[kind]["U"] - U).max() <= 1e-10 * np.abs(U).max()
         assert_allclose(out[kind]["response"], out["fem_linear"]["response"], rtol=1e-10)
-        assert out[kind]["time_precompute"] > 0 and out[kind]["memory_bytes"] > 0
+        assert out[kind]["time_precompute"] > 0
+        assert out[kind]["memory_bytes"] > 0
         assert out[kind]["time_update"] < out[kind]["time_precompute"]
     cr = out["fem_corotational"]
     assert 0 < np.abs(cr["U"] - U).max() < 0.05 * np.abs(U).max()
-    assert cr["time_step"] > 0 and cr["factorisations"] >= 1
+    assert cr["time_step"] > 0
+    assert cr["factorisations"] >= 1
     assert np.all(np.isfinite(cr["response"]))  # the staircase curve (study.fem_curve)
 
 

@@ -45,7 +45,8 @@ def test_condensed_equals_the_full_linear_solve_through_the_scene(linear_and_con
     displacement control: the patch prescribed)."""
     sc, out = linear_and_condensed
     row = out["row"]
-    assert row["status"] == "ok" and row["status.condensed_linear"] == "ok", row["message"]
+    assert row["status"] == "ok", row["message"]
+    assert row["status.condensed_linear"] == "ok", row["message"]
     for m in ("contact_displacement", "disp_rms", "disp_max", "curve_l2", "stiffness_ratio"):
         assert_allclose(row[f"metric.condensed_linear.{m}"], row[f"metric.fem_linear.{m}"],
                         rtol=1e-10, atol=0)

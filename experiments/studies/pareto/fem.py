@@ -5,25 +5,31 @@ the solid of ``references.*``, the contact patch, force or displacement control 
 patch) and reports, besides the errors:
 
 - ``time_precompute`` (s): what is paid once before the first update;
-- ``memory_bytes``: what an update needs in memory (operators kept between updates, plus for
-  the co-rotational model the sparse factor it rebuilds at each factorisation);
+- ``memory_bytes``: what the model keeps between updates for them (bytes);
 - ``time_update`` (s): one new equilibrium at the final load, from rest;
 - ``time_step`` (s): one step of interactive use;
 - ``time_curve`` (s): the load curve through the reference's levels.
 
-| study.model | precompute | update | step |
-|---|---|---|---|
-| fem_linear | none | assembly, factorisation, solve (median of ``study.repeats``) | = update |
-| fem_linear_prefactored | assembly + SuperLU factorisation of K_FF | one back-substitution (median of 20) | = update |
-| condensed_linear | CondensedLinear: assembly, factorisation, the patch's compliance columns | one update (median of 200) | = update |
-| fem_corotational | element stiffnesses, pattern, mass, contact loads | quasi-static equilibrium from rest, tangent "auto" | one implicit dynamic step (dt = ``study.fem_dt``) |
-| fem_svk, fem_neo_hookean | none | the whole load path (``references.svk_steps`` steps) | one load step (median) |
+Per ``study.model`` (precompute; update; step):
 
-Memory: the LU factor (values and indices of L and U) for fem_linear_prefactored; the
-compliance columns and patch operators for condensed_linear (its factor, kept to prepare new
-contacts, is ``memory_precompute_bytes``); for fem_corotational the numpy arrays of its set-up
-(tracemalloc) plus the LU factor of K_FF (the tangent has the same pattern); none for the
-from-scratch and nonlinear solves.
+- fem_linear: none; assembly, factorisation, solve (median of ``study.repeats``); = update;
+- fem_linear_prefactored: assembly and SuperLU factorisation of K_FF; one back-substitution
+  (median of 20); = update;
+- condensed_linear: CondensedLinear's assembly, factorisation and the patch's compliance
+  columns, folded for the case's load distribution into three columns
+  (experiments.studies.pareto.fem_models.Condensed.fuse); the fused update U = H v (median
+  of 200; the general per-DOF update is ``time_update_general``); = update;
+- fem_corotational: element stiffnesses, pattern, mass, contact loads; the quasi-static
+  equilibrium from rest (tangent "auto"); one implicit dynamic step (dt = ``study.fem_dt``);
+- fem_svk, fem_neo_hookean: none; the whole load path (``references.svk_steps`` steps);
+  one load step (median).
+
+Memory: the LU factor (values and indices of L and U, SuperLU) for fem_linear_prefactored;
+the fused operator H for condensed_linear (the compliance columns and the factor, kept to
+prepare new contacts, are ``memory_precompute_bytes``); for fem_corotational the numpy arrays
+of its set-up (tracemalloc: element stiffnesses, pattern, mass, bases); it keeps no factor
+between updates but builds one the size of fem_linear_prefactored's at each factorisation;
+none for the from-scratch and nonlinear solves.
 
 The linear models answer linearly: the response at the reference's levels is the final one
 scaled. The co-rotational curve is a staircase of equilibria (each level from the previous
@@ -38,7 +44,7 @@ import warnings
 
 import numpy as np
 
-from experiments.studies.pareto.fem_models import Condensed, PrefactoredLinear, lu_bytes
+from experiments.studies.pareto.fem_models import Condensed, PrefactoredLinear
 
 __all__ = ["FEM_MODELS", "fem_run"]
 
@@ -67,34 +73,38 @@ def _linear_response(final: float, levels, peak: float) -> np.ndarray:
 
 
 def _prefactored(problem, repeats):
-    """(time precompute, time update, LU bytes) of linear FEM prefactored."""
+    """(U, contact force, time precompute, time update, LU bytes) of linear FEM
+    prefactored."""
     model = PrefactoredLinear()
     t0 = time.perf_counter()
     model.setup(problem)
     t_pre = time.perf_counter() - t0
-    return t_pre, _median_time(model.solve, max(repeats, 20)), model.memory_bytes
+    U = model.update(problem)
+    return U, model.force, t_pre, _median_time(model.solve, max(repeats, 20)), \
+        model.memory_bytes
 
 
 def _condensed(problem, repeats):
-    """(U, contact force (3,), time precompute, time update, bytes for updates, bytes kept)
-    of CondensedLinear at the final load."""
+    """Condensed linear FEM at the final load: (U, contact force, time precompute, time of
+    the fused update, time of the general update, bytes for updates, bytes kept)."""
     model = Condensed()
     t0 = time.perf_counter()
     model.setup(problem)
+    model.fuse(problem)
     t_pre = time.perf_counter() - t0
-    U = model.update(problem)
-    t_up = _median_time(lambda: model.update(problem), max(repeats, 200))
+    n = max(repeats, 200)
+    t_general = _median_time(lambda: model.update(problem), n)
+    U = model.fused_update()
+    t_up = _median_time(model.fused_update, n)
     st = model.model.stats
-    return U, model.force, t_pre, t_up, st.bytes_columns, st.bytes_factor + st.bytes_columns
+    return (U, model.force, t_pre, t_up, t_general, model.memory_bytes,
+            st.bytes_factor + st.bytes_columns)
 
 
 def _corotational(scene, problem, levels, peak):
     """The co-rotational model: its update, step, curve, cost."""
     from reference_fem.corotational_model import Corotational
     from reference_fem.corotational_solve import CorotationalOptions
-    from reference_fem.linear import direct_factor, linear_stiffness
-    from reference_fem.loads import boundary_conditions
-
     control, vec, comps = _control(problem)
     unit = vec / peak
     opts = CorotationalOptions(tangent="auto")
@@ -134,16 +144,9 @@ def _corotational(scene, problem, levels, peak):
     t0 = time.perf_counter()
     cr.step(scene["study.fem_dt"], **load(peak))
     t_step = time.perf_counter() - t0
-    # the factor of one factorisation: K_t has the pattern of the linear stiffness
-    K = linear_stiffness(cr.basis, problem.material).tocsr()
-    bc = boundary_conditions(problem.solid, cr.basis, problem.supports, problem.patch,
-                             problem.load)
-    free = np.ones(K.shape[0], dtype=bool)
-    free[bc.dofs] = False
-    lu_size = lu_bytes(direct_factor(K[free][:, free]))
     return {"U": U, "response": resp, "time_update": t_up, "time_step": t_step,
             "time_curve": t_curve, "time_precompute": t_pre,
-            "memory_bytes": int(a1 - a0) + lu_size, "factorisations": st.factorisations,
+            "memory_bytes": int(a1 - a0), "factorisations": st.factorisations,
             "iterations": st.iterations}
 
 
@@ -193,27 +196,29 @@ def fem_run(scene, levels, at_eval) -> dict:
             U, resp = r.pop("U"), r.pop("response")
             out.update(r)
         elif kind == "condensed_linear":
-            U, f, t_pre, t_up, b_up, b_all = _condensed(problem, repeats)
+            U, f, t_pre, t_up, t_gen, b_up, b_all = _condensed(problem, repeats)
             final = _response(control, U, f, problem, vec / peak)
             resp = _linear_response(final, levels, peak)
             out.update(time_precompute=t_pre, time_update=t_up, time_step=t_up,
-                       time_curve=t_up * len(levels), memory_bytes=b_up,
-                       memory_precompute_bytes=b_all)
-        elif kind in ("fem_linear", "fem_linear_prefactored"):
+                       time_curve=t_up * len(levels), time_update_general=t_gen,
+                       memory_bytes=b_up, memory_precompute_bytes=b_all)
+        elif kind == "fem_linear_prefactored":
+            U, f, t_pre, t_up, b = _prefactored(problem, repeats)
+            final = _response(control, U, f, problem, vec / peak)
+            resp = _linear_response(final, levels, peak)
+            out.update(time_precompute=t_pre, time_update=t_up, time_step=t_up,
+                       time_curve=t_up * len(levels), memory_bytes=b,
+                       memory_precompute_bytes=b)
+        elif kind == "fem_linear":
             walls = []
-            for _ in range(repeats if kind == "fem_linear" else 1):
-                res = solve(problem, "linear", cache=kind == "fem_linear_prefactored")
+            for _ in range(repeats):
+                res = solve(problem, "linear", cache=False)
                 walls.append(res.wall_time)
             final = float(res.displacement[-1] if control == "force" else res.force[-1])
             resp = _linear_response(final, levels, peak)
             U = res.surface_displacement[-1]
             t = float(np.median(walls))
             out.update(time_update=t, time_step=t, time_curve=t)
-            if kind == "fem_linear_prefactored":
-                t_pre, t_up, b = _prefactored(problem, repeats)
-                out.update(time_precompute=t_pre, time_update=t_up, time_step=t_up,
-                           time_curve=t_up * len(levels), memory_bytes=b,
-                           memory_precompute_bytes=b)
         else:
             raise ValueError(f"study.model {kind!r} is not an FEM model {FEM_MODELS}")
     out["U"] = at_eval(mesh, np.asarray(U)[: mesh.n_nodes])  # the net's nodes come first

@@ -12,7 +12,8 @@ of the last update is ``force`` (3,) N.
   (the factor does not depend on the load under force control; a displacement-controlled
   patch is part of the condensation, so there a new patch is a new factorisation).
 - :class:`Condensed`: :class:`reference_fem.CondensedLinear`; an update is a product with
-  the patch's compliance columns (the factor is kept to prepare new patches).
+  the patch's compliance columns (the factor is kept to prepare new patches), or, folded for
+  a fixed load distribution, a (3 n_surface, 3) product (:meth:`Condensed.fuse`).
 - :class:`CorotationalFEM`: :class:`reference_fem.Corotational`, quasi-static equilibrium
   from the current state (tangent "auto"); ``warm=True`` keeps the current displacement when
   the DOFs do not change (a material change).
@@ -87,22 +88,61 @@ class PrefactoredLinear:
 
 
 class Condensed:
-    """Condensed linear FEM (the precomputed surface compliance)."""
+    """Condensed linear FEM (the precomputed surface compliance).
+
+    ``update(problem)`` is the general update of CondensedLinear (per-DOF patch loads
+    possible); :meth:`fuse` folds the operator of the problem's load distribution into three
+    columns, ``H`` (3 n_surface, 3), so that :meth:`fused_update` is ``U = H v`` for a load
+    vector v (N or m) of any magnitude and direction with that distribution (a uniform
+    traction on the patch, or the patch moved rigidly): exact, the same numbers to round-off.
+    """
 
     def setup(self, problem, warm: bool = False) -> None:
         from reference_fem.condensed import CondensedLinear
 
         self.model = CondensedLinear(problem.solid, problem.material, problem.supports,
                                      problem.order)
-        self.model.prepare(problem.patch)
+        self.patch = self.model.prepare(problem.patch)
         self.memory_bytes = self.model.stats.bytes_columns
+        self.H = None
 
     def new_contact(self, problem) -> None:
-        self.model.prepare(problem.patch)
+        self.patch = self.model.prepare(problem.patch)
+        self.H = None
 
     def update(self, problem) -> np.ndarray:
         U, self.force = self.model.update(**load_kwargs(problem))
         return U
+
+    def fuse(self, problem) -> None:
+        """H (3 n_surface, 3) and R (3, 3): U = H v and contact force R v for a load v of the
+        problem's distribution (force: R = I; full punch: R = E^T S E; axial punch: the axis
+        column only)."""
+        p = self.patch
+        kw = load_kwargs(problem)
+        if "force" in kw:
+            self.H, self.R = p.C_load @ p.load, np.eye(3)
+        elif kw["components"] == "full":
+            sel, C, S = p.prescribed["full"]
+            E = np.eye(3)[p.comp[sel]]  # (n_P, 3): d -> d[comp]
+            SE = S @ E
+            self.H, self.R = C @ SE, E.T @ SE
+        else:
+            axis = int(np.flatnonzero(kw["displacement"])[0])
+            sel, C, S = p.prescribed[axis]
+            s1 = S.sum(axis=1)
+            self.H = np.zeros((C.shape[0], 3))
+            self.H[:, axis] = C @ s1
+            self.R = np.zeros((3, 3))
+            self.R[axis, axis] = s1.sum()
+        self.memory_bytes = int(self.H.nbytes + self.R.nbytes)
+        self._v = np.asarray(kw.get("force", kw.get("displacement")), dtype=np.float64)
+
+    def fused_update(self, v=None) -> np.ndarray:
+        """U (n_surface, 3) for the load v (3,) (default: the fused problem's)."""
+        v = self._v if v is None else v
+        self.force = self.R @ v
+        return (self.H @ v).reshape(-1, 3)
 
 
 class CorotationalFEM:

@@ -90,7 +90,7 @@ def _at_eval_points(X_eval):
 
 _METRICS = ("equilibrium", "n_steps", "dt", "n_nodes", "curve_rms", "field_rms", "field_max",
             "contact", "memory_bytes", "memory_precompute_bytes", "factorisations")
-_TIMES = ("update", "step", "curve", "mesh", "precompute", "reference")
+_TIMES = ("update", "step", "curve", "mesh", "precompute", "reference", "update_general")
 
 
 def run_pareto(scene) -> RunResult:

@@ -23,7 +23,7 @@ __all__ = ["describe", "pareto_rows", "finish", "PARETO"]
 
 _METRICS = ("equilibrium", "n_steps", "dt", "n_nodes", "memory_bytes", "memory_precompute_bytes",
             "factorisations")
-_TIMES = ("update", "step", "curve", "precompute", "reference", "mesh")
+_TIMES = ("update", "step", "curve", "precompute", "reference", "mesh", "update_general")
 _ERRORS = ("curve_rms", "field_rms", "field_max", "contact")
 
 

@@ -101,7 +101,7 @@ def budget_table(summary: pd.DataFrame, budgets=BUDGETS, time_column: str = "tim
             rows.append({"budget_s": b, "config": "(none)", "error": np.nan,
                          time_column: np.nan})
             continue
-        best = fit.loc[fit[error_column].astype(float).idxmin()]
+        best = fit.loc[_most_accurate(fit[error_column], fit[time_column])]
         rows.append({"budget_s": b, "config": best["config"],
                      "error": float(best[error_column]), time_column: float(best[time_column])})
     return pd.DataFrame(rows)
@@ -119,7 +119,7 @@ def case_budgets(rows: pd.DataFrame, budgets=BUDGETS) -> pd.DataFrame:
             for col, tag in (("time_update", ""), ("time_step", "_step")):
                 fit = sc[sc[col] <= b]
                 if len(fit):
-                    best = fit.loc[fit["error"].idxmin()]
+                    best = fit.loc[_most_accurate(fit["error"], fit[col])]
                     r.update({f"config{tag}": best["config"], f"error{tag}": best["error"],
                               f"time{tag}": best[col]})
                 else:
@@ -127,6 +127,14 @@ def case_budgets(rows: pd.DataFrame, budgets=BUDGETS) -> pd.DataFrame:
                               f"time{tag}": np.nan})
             out.append(r)
     return pd.DataFrame(out)
+
+
+def _most_accurate(errors, times):
+    """Index of the smallest error; among errors equal to 1e-9 relative (the same answer,
+    e.g. condensed and prefactored linear FEM) the fastest."""
+    e = errors.astype(float)
+    tie = e <= e.min() * (1 + 1e-9)
+    return times[tie].astype(float).idxmin()
 
 
 def budget_markdown(summary: pd.DataFrame, budgets=BUDGETS) -> str:
