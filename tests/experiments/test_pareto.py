@@ -198,6 +198,46 @@ def test_fem_configurations_agree_on_the_linear_answer(small_scene):
     assert np.all(np.isfinite(cr["response"]))  # the staircase curve (study.fem_curve)
 
 
+@pytest.mark.parametrize("control, components", [("force", "full"),
+                                                 ("displacement", "full"),
+                                                 ("displacement", "direction")])
+def test_fused_condensed_update_equals_the_general_update(small_scene, control, components):
+    """The fused operator U = H v, force R v (Condensed.fuse) gives the general update's
+    field and contact force to round-off, for a load of another magnitude and direction
+    with the same distribution (force: a uniform traction; punch: full or axial)."""
+    import dataclasses
+
+    from experiments.run.build import build_contact, build_mesh
+    from experiments.run.references import fem_problem
+    from experiments.studies.pareto.fem_models import Condensed
+    from reference_fem import DisplacementLoad, ForceLoad
+
+    sc = load_scene({**small_scene.given, "references.order": 1, "references.n_layers": 2,
+                     "load.control": control,
+                     "load.peak": 0.05 if control == "force" else 0.002})
+    mesh = build_mesh(sc)
+    problem = fem_problem(sc, mesh, build_contact(sc, mesh))
+    if components == "direction":
+        problem = dataclasses.replace(
+            problem, load=DisplacementLoad(problem.load.displacement, components="direction"))
+    m = Condensed()
+    m.setup(problem)
+    m.fuse(problem)
+    v = 1.7 * np.asarray(problem.load.force if control == "force"
+                         else problem.load.displacement)
+    if components == "direction":
+        other = dataclasses.replace(problem, load=DisplacementLoad(tuple(v), "direction"))
+    else:
+        other = dataclasses.replace(problem, load=(ForceLoad(tuple(v)) if control == "force"
+                                                   else DisplacementLoad(tuple(v))))
+    U = m.update(other)
+    f = m.force
+    U_fused = m.fused_update(v)
+    assert np.abs(U_fused - U).max() <= 1e-12 * np.abs(U).max()
+    assert np.abs(m.force - f).max() <= 1e-12 * np.abs(f).max()
+    assert m.memory_bytes == m.H.nbytes + m.R.nbytes
+
+
 def test_finishing_step_builds_the_tables_from_stored_runs(tmp_path):
     """Stored rows of two configurations x two cases -> pareto.csv in sweep order, the
     summary, front and budgets; a missing run leaves its configuration incomplete."""
