@@ -143,6 +143,7 @@ def _summary_rows():
         for ch, t in zip(CH.CHANGES, times, strict=True):
             rows.append({"config": cfg, "model": model, "change": ch, "status": "ok",
                          "e_post": 0.2 if model == "surface" else 0.004,
+                         "e_stale": 0.21 if model == "surface" else 0.06,
                          "time_first_accurate": t,
                          "time_within": np.nan if model == "surface" else t})
     rows.append({"config": "T-cal", "model": "surface", "change": "cut", "status": "unstable",
@@ -166,8 +167,10 @@ def test_invalidation_summary_report_and_figure(tmp_path):
     assert IS.report_section(d) == ""
     s.reset_index().to_csv(d / "invalidation_summary.csv", index=False)
     text = IS.report_section(d)
-    assert "| condensed-P2 | 5 s (0.4 %) | 6 s (0.4 %) | 1.5 s (0.4 %) | 5 s |" in text
-    assert "| A-cal | 20 ms (20.0 %) | 0 (20.0 %) | 10 ms (20.0 %) | never |" in text
+    assert ("| condensed-P2 | 5 s (0.4 %) | 6 s (0.4 %) | 1.5 s (0.4 %) | 6.0 % | 6.0 % | "
+            "6.0 % | 5 s |") in text
+    assert "| A-cal | 20 ms (20.0 %) | 0 (20.0 %) | 10 ms (20.0 %) | 21.0 % |" in text
+    assert s.loc["A-cal", "stale.stiffness"] == 0.21
     files = fig.draw(tmp_path, tmp_path / "out")
     assert {p.suffix for p in files} >= {".png", ".pdf"}
     with pytest.raises(MissingResults, match="invalidation_summary.csv"):

@@ -198,9 +198,9 @@ def test_fem_configurations_agree_on_the_linear_answer(small_scene):
     assert np.all(np.isfinite(cr["response"]))  # the staircase curve (study.fem_curve)
 
 
-@pytest.mark.parametrize("control, components", [("force", "full"),
-                                                 ("displacement", "full"),
-                                                 ("displacement", "direction")])
+@pytest.mark.parametrize(("control", "components"), [("force", "full"),
+                                                     ("displacement", "full"),
+                                                     ("displacement", "direction")])
 def test_fused_condensed_update_equals_the_general_update(small_scene, control, components):
     """The fused operator U = H v, force R v (Condensed.fuse) gives the general update's
     field and contact force to round-off, for a load of another magnitude and direction
@@ -305,3 +305,19 @@ def test_report_section_from_summary_file(tmp_path):
     assert text.startswith("## Speed against error")
     assert "| 10 ms | mid | 20.5 %" in text
     assert "| slow | - | - | 500 ms |" in text
+
+
+def test_surface_wins_names_the_budgets_a_surface_model_takes():
+    rows = _rows()
+    rows.loc[rows["config"] == "slow", "kind"] = "fem"
+    s = PA.summarise(rows)
+    text = PA.surface_wins(s)
+    assert "mid within 10 ms per update (mean)" in text
+    assert "fast within 1 ms per update (mean)" in text
+    assert "slow" not in text
+    assert "within 1 s per update" not in text  # the FEM configuration "slow" wins it
+    b = PA.case_budgets(rows, (1e-3,))
+    assert "fast within 1 ms per update (a)" in PA.surface_wins(s, b)
+    none = PA.surface_wins(s.assign(kind="fem"))
+    assert none.startswith("A surface model (heat analogy or mass-spring) is the most "
+                           "accurate within none")

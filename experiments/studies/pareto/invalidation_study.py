@@ -49,7 +49,8 @@ def invalidation_rows(sweep, store) -> pd.DataFrame:
 def summary(rows: pd.DataFrame) -> pd.DataFrame:
     """One row per model: ``time.<change>`` (the time to the first accurate update, s),
     ``within.<change>`` (to the first update within study.accurate_error), ``error.<change>``
-    (the converged error after the change), for the runs that are ok."""
+    (the converged error after the change), ``stale.<change>`` (the error of the answer from
+    before the change, against the post-change reference), for the runs that are ok."""
     ok = rows[rows["status"] == "ok"]
     out = pd.DataFrame({"config": list(dict.fromkeys(rows["config"]))}).set_index("config")
     for change in dict.fromkeys(rows["change"]):
@@ -57,6 +58,7 @@ def summary(rows: pd.DataFrame) -> pd.DataFrame:
         out[f"time.{change}"] = c["time_first_accurate"].reindex(out.index)
         out[f"within.{change}"] = c["time_within"].reindex(out.index)
         out[f"error.{change}"] = c["e_post"].reindex(out.index)
+        out[f"stale.{change}"] = c["e_stale"].reindex(out.index)
     return out.reset_index()
 
 
@@ -83,12 +85,16 @@ def report_section(study_dir) -> str:
              "Wall time from the change to the first update that is, with every later one, "
              "within 10 % of the model's converged post-change error of its own converged "
              "answer (docs/SPEED_VS_ERROR.md); in brackets that converged error against the "
-             "post-change SVK P2 reference; 'within 5 %': the time to an error below 5 %.", "",
+             "post-change SVK P2 reference; 'stale': the error of the answer from before the "
+             "change against that reference (what the model shows until it is up to date); "
+             "'within 5 %': the time to an error below 5 %.", "",
              "| model | " + " | ".join(changes) + " | " +
+             " | ".join(f"stale ({c})" for c in changes) + " | " +
              " | ".join(f"within 5 % ({c})" for c in changes) + " |",
-             "|---|" + "---|" * (2 * len(changes))]
+             "|---|" + "---|" * (3 * len(changes))]
     for _, r in s.iterrows():
         cells = [f"{fmt_time(r[f'time.{c}'])} ({_pct(r[f'error.{c}'])})" for c in changes]
+        cells += [_pct(r.get(f"stale.{c}", np.nan)) for c in changes]
         cells += [fmt_time(r[f"within.{c}"]) if np.isfinite(r[f"within.{c}"]) else "never"
                   for c in changes]
         lines.append(f"| {r['config']} | " + " | ".join(cells) + " |")

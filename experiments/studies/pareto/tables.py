@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 __all__ = ["BUDGETS", "pareto_front", "summarise", "budget_table", "case_budgets",
-           "budget_markdown", "report_section", "fmt_time", "fmt_bytes"]
+           "budget_markdown", "surface_wins", "report_section", "fmt_time", "fmt_bytes"]
 
 #: time budgets per update (s)
 BUDGETS = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
@@ -182,11 +182,11 @@ def report_section(study_dir="results/pareto") -> str:
              "linear solve; precompute is paid once, before the first update.", "",
              budget_markdown(s), ""]
     bpath = Path(study_dir) / "budgets.csv"
-    if bpath.exists():
-        b = pd.read_csv(bpath)
-        if len(b) and "scene" in b:
-            lines += ["Most accurate model within each budget per update, case by case "
-                      "(error):", "", _case_markdown(b), ""]
+    b = pd.read_csv(bpath) if bpath.exists() else pd.DataFrame()
+    if len(b) and "scene" in b:
+        lines += ["Most accurate model within each budget per update, case by case "
+                  "(error):", "", _case_markdown(b), ""]
+    lines += [surface_wins(s, b), ""]
     head = ("| configuration | precompute | memory | time per update | time per step "
             "| error (mean) | error (max) | " + " | ".join(cases) + " | front |")
     lines += [head, "|---|---|---|---|---|---|---|" + "---|" * len(cases) + "---|"]
@@ -198,6 +198,27 @@ def report_section(study_dir="results/pareto") -> str:
                      f"{_pct(r['error'])} | {_pct(r['error_max'])} | {per_case} | "
                      f"{'yes' if str(r['front']).lower() in ('true', '1') else ''} |")
     return "\n".join(lines) + "\n"
+
+
+def surface_wins(summary: pd.DataFrame, budgets: pd.DataFrame | None = None) -> str:
+    """One sentence: the budgets (and cases) within which a surface model (the heat analogy
+    or the mass-spring baseline) is the most accurate, per update or per step; or that it is
+    within none."""
+    surface = set(summary.loc[summary["kind"] == "surface", "config"])
+    wins = []
+    for col, reading in (("time_update", "update"), ("time_step", "step")):
+        t = budget_table(summary, time_column=col)
+        wins += [f"{r['config']} within {fmt_time(r['budget_s'])} per {reading} (mean)"
+                 for _, r in t.iterrows() if r["config"] in surface]
+    if budgets is not None and len(budgets) and "scene" in budgets:
+        for tag, reading in (("", "update"), ("_step", "step")):
+            wins += [f"{r[f'config{tag}']} within {fmt_time(r['budget_s'])} per {reading} "
+                     f"({r['scene']})" for _, r in budgets.iterrows()
+                     if r[f"config{tag}"] in surface]
+    if not wins:
+        return ("A surface model (heat analogy or mass-spring) is the most accurate within "
+                "none of the budgets, per update or per step, on any case.")
+    return "A surface model is the most accurate: " + "; ".join(wins) + "."
 
 
 def _pct(x) -> str:
