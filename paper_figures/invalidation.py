@@ -28,7 +28,9 @@ FIGURES = {NAME: (
     "converged post-change error of its converged answer), and that converged error against "
     "SVK P2 after the change (right). Changes on the cushion at 0.05 N: the material (E 5 -> "
     "7.5 kPa, nu 0.45 -> 0.40), a cut (a notch 2 cm from the contact), a new contact point. "
-    "Hatched bars at the floor: the answer before the update was already accurate.")}
+    "Hatched bars at the floor: the answer before the update was already accurate. Crosses: "
+    "the error of the stale answer (from before the change) against the post-change "
+    "reference.")}
 
 #: colour of each change
 CHANGE_STYLE = {"stiffness": "#1f77b4", "cut": "#ff7f0e", "contact": "#2ca02c"}
@@ -62,6 +64,10 @@ def draw(results_dir="results", out_dir=DEFAULT_OUT) -> list[Path]:
         ax.barh(yy[zero], np.full(zero.sum(), 2 * _FLOOR), left=_FLOOR, height=h,
                 color="white", edgecolor=col, hatch="////", linewidth=0.5)
         ax2.barh(yy[np.isfinite(e)], e[np.isfinite(e)], height=h, color=col)
+        if f"stale.{ch}" in s:
+            st = s[f"stale.{ch}"].to_numpy(float)
+            ax2.plot(st, yy, linestyle="none", marker="x", markersize=3, color="black",
+                     markeredgewidth=0.6, label="stale answer" if j == 0 else None)
     ax.set_xscale("log")
     ax.set_xlim(_FLOOR, None)
     ax.set_yticks(y, s["config"])
@@ -71,9 +77,11 @@ def draw(results_dir="results", out_dir=DEFAULT_OUT) -> list[Path]:
     for b in (1e-3, 1e-2, 1e-1, 1.0):
         ax.axvline(b, color="#cccccc", linewidth=0.5, zorder=0)
     ax2.set_xscale("log")
-    ax2.set_xlabel("converged error after the change\n(vs SVK P2)")
+    ax2.set_xlabel("error after the change\n(vs SVK P2; bars converged, x stale)")
     ax2.grid(True, axis="x", which="major", linewidth=0.3, alpha=0.5)
-    fig.legend(*ax.get_legend_handles_labels(), loc="upper center", ncol=k, fontsize=6,
+    handles, labels = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    fig.legend(handles + h2, labels + l2, loc="upper center", ncol=k + len(h2), fontsize=6,
                frameon=False, title="change", title_fontsize=6)
     fig.tight_layout(rect=(0, 0, 1, 0.9))
     prov = {"scenes": ["validation_superquadric (pareto_invalidation)"], "run_ids": [],

@@ -26,7 +26,7 @@ FIGURES = {NAME: (
     "Speed against error on the validation cushion. Left: wall time per update (from rest "
     "to the new equilibrium, or one linear solve; precompute excluded) against the mean "
     "relative RMS surface-displacement error over the small-strain cases (0.05 N and 0.2 N "
-    "compressive, 0.2 N tensile) against SVK P2; middle: the same error against the time per "
+    "compressive) against SVK P2; middle: the same error against the time per "
     "step; right: time per update against the error on the 6 mm indentation against "
     "neo-Hookean P2. Open symbols: P2 FEM or the level-1 surface net. The red line joins the "
     "Pareto front; grey lines mark the budgets 10 us to 1 s.")}
@@ -93,8 +93,8 @@ def _front(ax, s, xcol, ycol):
     ok = np.isfinite(t) & np.isfinite(e)
     order = np.flatnonzero(ok)[np.lexsort((e[ok], t[ok]))]
     best, idx = np.inf, []
-    for i in order:
-        if e[i] < best:
+    for i in order:  # errors equal to 1e-9 relative are one answer: the faster is the front
+        if e[i] < best * (1 - 1e-9):
             idx.append(i)
             best = e[i]
     f = s.iloc[idx]

@@ -28,6 +28,9 @@ def test_pareto_front_marks_the_non_dominated_points():
     e = [0.5, 0.2, 0.3, 0.9, 0.1, 0.0]
     # (0.5, .9) fastest; (1, .5) better; (2, .1) dominates (2, .2); (3, .3) dominated; nan out
     assert PA.pareto_front(t, e).tolist() == [True, False, False, True, True, False]
+    # the same answer to round-off (condensed vs prefactored linear FEM): the slower is out
+    assert PA.pareto_front([1e-6, 0.1], [0.0126, 0.0126 * (1 - 1e-14)]).tolist() == [
+        True, False]
 
 
 def _rows():

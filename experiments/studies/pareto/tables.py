@@ -31,7 +31,9 @@ _DESC = ("config", "kind", "closure", "calibrated", "level", "order", "heat", "s
 
 def pareto_front(times, errors) -> np.ndarray:
     """Boolean mask of the points not dominated in (time, error), both to be minimised
-    (a point is dominated when another is no slower and no less accurate, and better in one)."""
+    (a point is dominated when another is no slower and no less accurate, and better in one;
+    errors equal to 1e-9 relative are the same answer, e.g. condensed and prefactored linear
+    FEM, and the slower of them is dominated)."""
     t = np.asarray(times, float)
     e = np.asarray(errors, float)
     ok = np.isfinite(t) & np.isfinite(e)
@@ -40,7 +42,7 @@ def pareto_front(times, errors) -> np.ndarray:
     order = idx[np.lexsort((e[idx], t[idx]))]
     best = np.inf
     for i in order:  # sorted by time: on the front iff strictly more accurate than all faster
-        if e[i] < best:
+        if e[i] < best * (1 - 1e-9):
             mask[i] = True
             best = e[i]
     return mask
