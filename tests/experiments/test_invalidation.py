@@ -175,3 +175,25 @@ def test_invalidation_summary_report_and_figure(tmp_path):
     assert {p.suffix for p in files} >= {".png", ".pdf"}
     with pytest.raises(MissingResults, match="invalidation_summary.csv"):
         fig.draw(tmp_path / "nothing", tmp_path / "out")
+
+
+def test_best_at_shows_stale_answers_until_the_first_accurate_update(tmp_path):
+    """Before its first accurate update a model counts with its stale error: at 10 ms the
+    surface model's fresh 20 % loses to condensed-P2's stale 6 %; at 10 s (after 5-6 s)
+    condensed-P2's updated 0.4 % wins; the report states both."""
+    from experiments.studies.pareto import invalidation_study as IS
+
+    b = IS.best_at(_summary_rows(), (1e-2, 10.0)).set_index(["change", "window_s"])
+    r = b.loc[("stiffness", 1e-2)]
+    assert (r["config"], r["error"], r["updated"]) == ("condensed-P2", 0.06, False)
+    assert (r["surface_config"], r["surface_error"]) == ("A-cal", 0.21)  # 20 ms: not yet
+    assert b.loc[("cut", 1e-2), "surface_error"] == 0.2  # its cut update was at 0 s
+    r = b.loc[("stiffness", 10.0)]
+    assert (r["config"], r["error"], bool(r["updated"])) == ("condensed-P2", 0.004, True)
+    d = tmp_path / "pareto_invalidation"
+    d.mkdir()
+    IS.summary(_summary_rows()).to_csv(d / "invalidation_summary.csv", index=False)
+    b.reset_index().to_csv(d / "invalidation_best.csv", index=False)
+    text = IS.report_section(d)
+    assert "| stiffness | condensed-P2* 6.0 %; surface: A-cal 21.0 % | condensed-P2 0.4 %" \
+        in text

@@ -4,8 +4,10 @@ finishing step that derives its tables from the stored runs.
 The sweep (experiments/sweeps/pareto_invalidation.toml) crosses the models (``[[variant]]``:
 ``study.config``, ``study.model`` and the keys that make the model) with the changes
 (``study.change``). :func:`finish` writes, next to runs.csv: ``invalidation.csv`` (one row per
-model and change, in sweep order) and ``invalidation_summary.csv`` (one row per model, the
-time to the first accurate update and the converged error after each change).
+model and change, in sweep order), ``invalidation_summary.csv`` (one row per model, the
+time to the first accurate update and the converged error after each change) and
+``invalidation_best.csv`` (:func:`best_at`: the most accurate answer available a time after
+each change, stale or updated).
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ from experiments.studies.pareto.invalidation import run_invalidation
 from experiments.studies.pareto.tables import fmt_time
 from experiments.studies.study import Study
 
-__all__ = ["invalidation_rows", "summary", "finish", "report_section", "INVALIDATION"]
+__all__ = ["invalidation_rows", "summary", "best_at", "WINDOWS", "finish", "report_section",
+           "INVALIDATION"]
 
 _METRICS = ("e_pre", "e_stale", "e_post", "n_steps", "accurate_steps")
 _TIMES = ("first_accurate", "within", "rebuild", "step", "reference_before",
@@ -62,14 +65,45 @@ def summary(rows: pd.DataFrame) -> pd.DataFrame:
     return out.reset_index()
 
 
+#: times after a change (s) at which :func:`best_at` compares the models
+WINDOWS = (1e-2, 1e-1, 1.0, 10.0, 100.0)
+
+
+def best_at(rows: pd.DataFrame, windows=WINDOWS) -> pd.DataFrame:
+    """The most accurate answer available a time w after each change: a model shows its
+    stale answer (``e_stale``) until its first accurate update, its converged one (``e_post``)
+    from then on (a surface model moving towards it counts as stale). One row per change and
+    window: ``change``, ``window_s``, ``config``, ``error``, ``updated`` (whether that answer
+    is the post-change one) and the best surface model's ``surface_config`` and
+    ``surface_error``."""
+    ok = rows[rows["status"] == "ok"]
+    out = []
+    for change in dict.fromkeys(ok["change"]):
+        c = ok[ok["change"] == change]
+        for w in windows:
+            upd = c["time_first_accurate"].astype(float) <= w
+            err = np.where(upd, c["e_post"].astype(float), c["e_stale"].astype(float))
+            i = int(np.nanargmin(err))
+            surf = (c["model"] == "surface").to_numpy()
+            j = int(np.flatnonzero(surf)[np.nanargmin(err[surf])]) if surf.any() else None
+            out.append({"change": change, "window_s": w, "config": c["config"].iloc[i],
+                        "error": float(err[i]), "updated": bool(upd.iloc[i]),
+                        "surface_config": c["config"].iloc[j] if j is not None else "",
+                        "surface_error": float(err[j]) if j is not None else np.nan})
+    return pd.DataFrame(out)
+
+
 def finish(sweep, store, context) -> dict:
-    """Write invalidation.csv and invalidation_summary.csv from the stored runs."""
+    """Write invalidation.csv, invalidation_summary.csv and invalidation_best.csv from the
+    stored runs."""
     rows = invalidation_rows(sweep, store)
     if not len(rows):
         return {"tables": []}
     atomic_write_csv(store.root / "invalidation.csv", rows)
     atomic_write_csv(store.root / "invalidation_summary.csv", summary(rows))
-    return {"tables": ["invalidation.csv", "invalidation_summary.csv"], "n_runs": len(rows)}
+    atomic_write_csv(store.root / "invalidation_best.csv", best_at(rows))
+    return {"tables": ["invalidation.csv", "invalidation_summary.csv", "invalidation_best.csv"],
+            "n_runs": len(rows)}
 
 
 def report_section(study_dir) -> str:
@@ -98,6 +132,23 @@ def report_section(study_dir) -> str:
         cells += [fmt_time(r[f"within.{c}"]) if np.isfinite(r[f"within.{c}"]) else "never"
                   for c in changes]
         lines.append(f"| {r['config']} | " + " | ".join(cells) + " |")
+    bpath = Path(study_dir) / "invalidation_best.csv"
+    if bpath.exists():
+        b = pd.read_csv(bpath)
+        windows = list(dict.fromkeys(b["window_s"]))
+        lines += ["", "The most accurate answer a time after the change (a model shows its "
+                  "stale answer until its first accurate update; * = stale), and the best "
+                  "surface model's:", "",
+                  "| change | " + " | ".join(fmt_time(w) for w in windows) + " |",
+                  "|---|" + "---|" * len(windows)]
+        for change in dict.fromkeys(b["change"]):
+            cells = []
+            for w in windows:
+                r = b[(b["change"] == change) & (b["window_s"] == w)].iloc[0]
+                star = "" if r["updated"] else "*"
+                cells.append(f"{r['config']}{star} {_pct(r['error'])}; surface: "
+                             f"{r['surface_config']} {_pct(r['surface_error'])}")
+            lines.append(f"| {change} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
