@@ -36,7 +36,7 @@ FIGURES = {NAME: (
 CHANGE_STYLE = {"stiffness": "#1f77b4", "cut": "#ff7f0e", "contact": "#2ca02c"}
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "out"
-_FLOOR = 1e-6
+_FLOOR = 1e-3  # s: the axis floor (a time of 0 is drawn there, hatched)
 
 
 def draw(results_dir="results", out_dir=DEFAULT_OUT) -> list[Path]:
@@ -77,7 +77,7 @@ def draw(results_dir="results", out_dir=DEFAULT_OUT) -> list[Path]:
     for b in (1e-3, 1e-2, 1e-1, 1.0):
         ax.axvline(b, color="#cccccc", linewidth=0.5, zorder=0)
     ax2.set_xscale("log")
-    ax2.set_xlabel("error after the change\n(vs SVK P2; bars converged, x stale)")
+    ax2.set_xlabel("error after the change vs SVK P2\n(bar: converged, x: stale)")
     ax2.grid(True, axis="x", which="major", linewidth=0.3, alpha=0.5)
     handles, labels = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
