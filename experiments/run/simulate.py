@@ -30,7 +30,7 @@ import pandas as pd
 
 from experiments.run import metrics as M
 from experiments.run.build import build_model, build_protocol, conductivity_field, load_direction
-from experiments.run.peers import reference_name
+from experiments.run.peers import CURVE_NAMES, reference_name
 from experiments.run.references import run_reference
 from experiments.run.result import RunResult
 from experiments.scene.scene import Scene
@@ -171,7 +171,7 @@ def _cost_columns(key: str, res) -> dict:
         out[f"time.{key}.precompute"] = float(info["seconds_precompute"])
     if "bytes_precompute" in info:
         out[f"metric.{key}.memory_bytes"] = int(info["bytes_precompute"])
-    if "factorisations" in info:
+    if "factorisations" in info and key in CURVE_NAMES.values():  # the peers only
         out[f"metric.{key}.factorisations"] = int(info["factorisations"])
     return out
 
