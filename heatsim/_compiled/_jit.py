@@ -1,7 +1,11 @@
 """The one import of numba in heatsim (house style: compiled code in one place).
 
 ``jit(f)`` compiles a kernel in nopython mode with the GIL released and an on-disk cache;
-``jit_inline(f)`` also inlines it into its compiled callers. Without
+``jit_inline(f)`` also inlines it into its compiled callers; ``jit_parallel(f)`` compiles it with
+numba's parallel loops (``prange`` runs its iterations on the threads of numba's pool; in a
+`jit` kernel it is a plain ``range``). ``get_num_threads`` / ``set_num_threads`` read and set
+the threads the parallel kernels of the calling thread use (at most ``MAX_THREADS``, numba's
+pool). Without
 numba (it is a declared dependency, so only in a broken install) ``jit`` returns the Python
 function unchanged and ``HAVE_NUMBA`` is False: the callers then take their numpy twins.
 
@@ -12,14 +16,21 @@ editing ``forces.py`` during development, delete ``heatsim/_compiled/__pycache__
 
 from __future__ import annotations
 
-try:  # numba is a declared dependency; the numpy twins are the reference
-    from numba import njit
-except ImportError:  # pragma: no cover
-    njit = None
+import types
 
-__all__ = ["HAVE_NUMBA", "jit", "jit_inline"]
+try:  # numba is a declared dependency; the numpy twins are the reference
+    import numba
+    from numba import njit, prange
+except ImportError:  # pragma: no cover
+    numba = njit = None
+    prange = range
+
+__all__ = ["HAVE_NUMBA", "MAX_THREADS", "jit", "jit_inline", "jit_parallel", "jit_pair",
+           "prange", "get_num_threads", "set_num_threads"]
 
 HAVE_NUMBA = njit is not None
+#: threads of numba's pool (NUMBA_NUM_THREADS; default: the logical CPUs); 1 without numba
+MAX_THREADS = int(numba.config.NUMBA_NUM_THREADS) if HAVE_NUMBA else 1
 
 
 def jit(f):
@@ -32,3 +43,37 @@ def jit_inline(f):
     for a small function called in a loop with array arguments (e.g. the per-edge Eq. 18 force),
     where an out-of-line call would pay reference counting per iteration."""
     return f if njit is None else njit(cache=True, nogil=True, inline="always")(f)
+
+
+def jit_parallel(f):
+    """As `jit`, with numba's parallel loops (``parallel=True``): ``prange`` loops are split
+    over the pool's threads (static contiguous chunks). Use only loops whose iterations write
+    disjoint data, so results do not depend on the thread count."""
+    return f if njit is None else njit(cache=True, nogil=True, parallel=True)(f)
+
+
+def jit_pair(f):
+    """``(serial, parallel)`` compiled copies of one kernel source: `jit` and `jit_parallel`.
+    The parallel copy is compiled from a renamed copy of ``f`` (``<name>_par``), so that the
+    two have their own entries in numba's on-disk cache."""
+    if njit is None:
+        return f, f
+    code = f.__code__
+    name = code.co_name + "_par"
+    code = code.replace(co_name=name, co_qualname=code.co_qualname + "_par")
+    fp = types.FunctionType(code, f.__globals__, name, f.__defaults__, f.__closure__)
+    fp.__qualname__ = code.co_qualname
+    fp.__module__ = f.__module__
+    fp.__doc__ = f.__doc__
+    return jit(f), jit_parallel(fp)
+
+
+def get_num_threads() -> int:
+    """Threads the parallel kernels of the calling thread use (1 without numba)."""
+    return int(numba.get_num_threads()) if HAVE_NUMBA else 1
+
+
+def set_num_threads(n: int) -> None:
+    """Set the threads of the parallel kernels of the calling thread (1 <= n <= MAX_THREADS)."""
+    if HAVE_NUMBA:
+        numba.set_num_threads(int(n))

@@ -2,55 +2,90 @@
 
 One call of ``whole_steps`` advances ``n_steps`` steps without leaving compiled code, each
 step in three phases over the stepped nodes (all of them, or an active region with its frozen
-ghost ring, see ``heatsim.realtime.active_region``):
+ghost ring, see ``heatsim.realtime.active_region``), the phases of
+``heatsim._compiled.step_phases`` (serial, or parallel over fixed node blocks with the same
+bits):
 
 1. heat (Eq. 9-12) on ``theta = T - T0`` (supports hold 0: their gain is 0): Jacobi
-   ``x += omega/K_ii (b - K x)``, Gauss-Seidel / SOR in place in node order, explicit
+   ``x += omega/K_ii (b - K x)``, Gauss-Seidel / SOR in place in node order (serial), explicit
    sub-steps ``x += h/C (Q - K x)``, or the steady field ``theta = q_c u`` (unit response u);
-2. the thermal force (Eq. 17-19) by ``heatsim._compiled.forces.edge_force`` over the edges,
-   f_e added to both ends (F2), plus the tether ``kappa (P - X)`` of closure A (§4 A);
+2. the thermal force (Eq. 17-19) in one pass over the edges, f_e added to both ends (F2),
+   each chunk of nodes adding the edges of its own nodes in edge order, plus the tether
+   ``kappa (P - X)`` of closure A (§4 A);
 3. the Eq. 22 / symplectic update with the supports pinned, the displacement-controlled
-   contact (when kinematic), the speed guard ``|V| dt <= L_min`` (§5) and the geometry
-   refresh test ``max |P - P_ref| > refresh_tol * Lbar`` (§5).
+   contact (when kinematic), the speed guard ``|V| dt <= L_min`` (§5), the geometry refresh
+   test ``max |P - P_ref| > refresh_tol * Lbar`` (§5) and, every ``eq_every`` steps, the
+   equilibrium test of §4 (``max |F - g| <= force_tol |F|`` and ``max |V| dt <= motion_tol
+   Lbar`` on the free nodes).
 
-The call stops early on the speed guard (flag 1) or when the heat operator must be
-re-assembled (flag 2); ``out = [steps done, flag, fastest node]``.
+Per step the call writes a small log: the contact force (the reaction
+``F_c = m_c a_c + gamma_c V_c + g_c`` under displacement control), the contact position and the
+sum of the speeds |V_i| (for the drift detector of §4 L), so that a caller recording the curve
+or sampling the drift need not stop after every step. The heat field is kept in its ping-pong
+buffer between steps; ``R = F - g``, ``v2 = |V|^2``, ``theta`` and ``T = T0 + theta`` are
+written once, at the end of the call.
 
-Argument groups (plain tuples; ``heat_group``, ``edges_group`` and ``limits_group`` below type
-the ones ``heatsim.realtime.fused.FusedStepper`` caches, the others it builds per call):
+The call stops early on the speed guard (flag 1), when the heat operator must be
+re-assembled (flag 2) or at equilibrium (``out[3] = 1``);
+``out = [steps done, flag, fastest node, equilibrium]``.
+
+Argument groups (plain tuples, typed by the builders below; the caller is
+``heatsim.realtime.fused.FusedStepper``):
 
 * ``heat = (mode, sweeps, omega, n_sub, indptr, indices, data, diag_slot, gain, unit, theta,
   work, T, T0)``: mode 0 Jacobi, 1 Gauss-Seidel, 2 explicit, 3 steady; K ``(n, n)`` CSR
   arrays (W/K); ``diag_slot`` ``(n,)`` positions of K_ii; ``gain`` ``(n,)`` per-node factor
   (omega/K_ii, 1, h/C or 1 on free stepped nodes, 0 elsewhere); ``unit`` ``(n,)`` steady unit
   response; ``theta``, ``work`` ``(n,)`` field and ping-pong buffer; T ``(n,)`` output (K);
-* ``edges = (i, j, k_edge, k_node, literal)``: edge ends, conductivity per edge
-  (conservative) or per node (literal, Eq. 15);
+* ``chunks``: the edge lists of the force phase per chunk of nodes (``edge_chunks``; see
+  ``heatsim._compiled.step_phases``);
 * ``nodes = (X, inv_m, gamma, pinned, symplectic)`` and ``state = (P, V, g, R, v2)`` as in
-  ``heatsim._compiled.steps``;
-* ``tether = (on, kappa)``: closure A's ``kappa`` ``(n,)`` (N/m);
-* ``contact = (c, F, kinematic, target, target_velocity, dt, q_c, Q_c)``: the loaded node, its
-  force (N) or its prescribed position (m) and velocity (m/s), the step (s) and the source
-  (``Q_c = q_c A_c``, W);
-* ``region = (nodes, edges)``: sorted ids of the stepped nodes and edges (all: ``arange``);
+  ``heatsim._compiled.steps``; ``tether = (on, kappa)``: closure A's ``kappa`` ``(n,)`` (N/m);
+* ``drive = (c, F, q, target, target_velocity, kinematic, dt, area_c, mass_c, gamma_c,
+  offset)``: the loaded node; per step (rows ``offset + s``, or row 0 for every step when the
+  arrays have one row) its force ``(m, 3)`` (N), source ``q_c`` ``(m,)`` (``Q_c = q_c area_c``,
+  W), prescribed position ``(m, 3)`` (m) and velocity ``(m, 3)`` (m/s); the step dt (s); the
+  contact's mass (kg) and damping (N s/m) for the reaction;
+* ``region``: sorted ids of the stepped nodes (all: ``arange``); the stepped edges (those
+  with an active end) are those of ``chunks``;
 * ``limits = (P_ref, refresh_tol2, step_len2)``: positions of the last assembly ``(n, 3)``,
-  ``(refresh_tol Lbar)^2`` (inf: never) and ``L_min^2`` (m^2).
+  ``(refresh_tol Lbar)^2`` (inf: never) and ``L_min^2`` (m^2);
+* ``log = (force, contact, speed, want_speed, eq_every, eq_step0, eq_force, eq_motion)``:
+  outputs ``(m, 3)``, ``(m, 3)``, ``(m,)`` at the rows of ``drive``; the equilibrium test
+  every ``eq_every`` steps of the global count (``eq_step0`` steps before the call; 0 = off)
+  with ``eq_force = force_tol |F|`` (N) and ``eq_motion = motion_tol Lbar`` (m);
+* ``red``: ``(n_blocks, RED_COLUMNS)`` scratch of the per-block reductions.
 
-``whole_steps_numpy`` is the vectorised twin (same groups; same state within 1e-12 relative,
-tests/heatsim/realtime/test_fused.py).
+``whole_steps_numpy`` is the vectorised twin (same groups plus the edges and the incidence
+matrix; same state within 1e-12 relative, tests/heatsim/realtime/test_fused.py).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import scipy.sparse as sp
 
 from heatsim._compiled._jit import HAVE_NUMBA, jit
-from heatsim._compiled.forces import edge_force
+from heatsim._compiled.step_phases import (
+    BLOCK,
+    RED_COLUMNS,
+    finish_p,
+    finish_s,
+    force_p,
+    force_s,
+    n_blocks,
+    sweep_p,
+    sweep_s,
+    update_p,
+    update_s,
+)
 from heatsim._compiled.steps import forward_euler_step, symplectic_euler_step
 
 __all__ = ["HAVE_NUMBA", "HEAT_MODES", "OK", "UNSTABLE", "REFRESH", "whole_steps",
-           "whole_steps_numpy", "heat_group", "edges_group", "limits_group"]
+           "whole_steps_numpy", "heat_group", "edge_chunks", "edges_group", "limits_group",
+           "reduction_rows", "BLOCK"]
 
 #: heat phase of the kernel by the heat solve's declared ``fused_form``
 HEAT_MODES = {"jacobi": 0, "gauss_seidel": 1, "explicit": 2, "steady": 3}
@@ -59,247 +94,160 @@ OK, UNSTABLE, REFRESH = 0, 1, 2
 
 
 @jit
-def _heat_phase(heat, nn, nodes, full, c, Qc, qc):  # pragma: no cover - compiled
-    """Phase 1: the heat field on the stepped nodes; T = T0 + theta."""
+def _gauss_seidel(Kp, Ki, Kd, diag_slot, hg, theta, sweeps, omega, nn, nodes, full, c,
+                  Qc):  # pragma: no cover - compiled
+    """Gauss-Seidel / SOR sweeps in place in node order (serial by nature)."""
+    for _w in range(sweeps):
+        for ii in range(nn):
+            i = ii if full else nodes[ii]
+            if hg[i] == 0.0:
+                continue
+            acc = Qc if i == c else 0.0
+            for p in range(Kp[i], Kp[i + 1]):
+                j = Ki[p]
+                if j != i:
+                    acc -= Kd[p] * theta[j]
+            theta[i] = (1.0 - omega) * theta[i] + omega * acc / Kd[diag_slot[i]]
+
+
+@jit
+def whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, limits, log, red,
+                out, par):  # pragma: no cover - compiled
+    """``n_steps`` steps of the §2 loop in place (groups: module docstring); ``par``: the
+    parallel phases. out = [steps done, flag (OK 0, UNSTABLE 1, REFRESH 2), fastest node,
+    equilibrium reached]."""
     (mode, sweeps, omega, n_sub, Kp, Ki, Kd, diag_slot, hg, u, theta, work, T, T0) = heat
-    if mode == 0 or mode == 2:
-        # Jacobi x += omega/K_ii (b - K x), or explicit x += h/C (Q - K x); ping-pong
-        n_it = sweeps if mode == 0 else n_sub
-        src = theta
-        dst = work
-        for _w in range(n_it):
-            for ii in range(nn):
-                i = ii if full else nodes[ii]
-                if hg[i] == 0.0:
-                    dst[i] = src[i]
-                    continue
-                b = Qc if i == c else 0.0
-                if mode == 0:
-                    s = 0.0
-                    for p in range(Kp[i], Kp[i + 1]):
-                        s += Kd[p] * src[Ki[p]]
-                    dst[i] = src[i] + hg[i] * (b - s)
-                else:
-                    r = b
-                    for p in range(Kp[i], Kp[i + 1]):
-                        r -= Kd[p] * src[Ki[p]]
-                    dst[i] = src[i] + hg[i] * r
-            src, dst = dst, src
-        if n_it % 2 == 1:  # the result is in work
-            for ii in range(nn):
-                i = ii if full else nodes[ii]
-                theta[i] = work[i]
-                T[i] = T0 + work[i]
-        else:
-            for ii in range(nn):
-                i = ii if full else nodes[ii]
-                T[i] = T0 + theta[i]
-    elif mode == 1:  # Gauss-Seidel / SOR in place, mesh order
-        for _w in range(sweeps):
-            for ii in range(nn):
-                i = ii if full else nodes[ii]
-                if hg[i] == 0.0:
-                    continue
-                acc = Qc if i == c else 0.0
-                for p in range(Kp[i], Kp[i + 1]):
-                    j = Ki[p]
-                    if j != i:
-                        acc -= Kd[p] * theta[j]
-                theta[i] = (1.0 - omega) * theta[i] + omega * acc / Kd[diag_slot[i]]
-        for ii in range(nn):
-            i = ii if full else nodes[ii]
-            T[i] = T0 + theta[i]
-    else:  # steady: theta = q_c u
-        for ii in range(nn):
-            i = ii if full else nodes[ii]
-            theta[i] = qc * u[i]
-            T[i] = T0 + theta[i]
-
-
-@jit
-def _force_phase(P, T, g, edges, nn, nodes, elist, full):  # pragma: no cover - compiled
-    """Phase 2: g^th (Eq. 19) on the stepped nodes, one pass over the stepped edges in edge
-    order (the order of the incidence product of the numpy twin)."""
-    ei, ej, ke, kv, literal = edges
-    for ii in range(nn):
-        i = ii if full else nodes[ii]
-        g[i, 0] = 0.0
-        g[i, 1] = 0.0
-        g[i, 2] = 0.0
-    for ee in range(elist.shape[0]):
-        e = ee if full else elist[ee]
-        a = ei[e]
-        b = ej[e]
-        _c, f0, f1, f2 = edge_force(P, T, a, b, e, ke, kv, literal, 1.0, 0.0, 0.0, 0.0)
-        g[a, 0] += f0
-        g[a, 1] += f1
-        g[a, 2] += f2
-        g[b, 0] += f0
-        g[b, 1] += f1
-        g[b, 2] += f2
-
-
-@jit
-def _update_phase(state, nodes_c, tether, contact, P_ref, nn, nodes, full):  # pragma: no cover
-    """Phase 3: tether, Eq. 22 / symplectic update, pinning, kinematic contact; returns
-    (max |V|^2, fastest node, max |P - P_ref|^2, NaN seen)."""
     P, V, g, R, v2 = state
-    X, inv_m, gamma, pinned, symplectic = nodes_c
-    on, kappa = tether
-    c, F, kin, target, target_vel, dt, _qc, _Qc = contact
-    vmax = -1.0
-    imax = 0
-    dmax = 0.0
-    bad = False
-    for ii in range(nn):
-        i = ii if full else nodes[ii]
-        p0 = P[i, 0]
-        p1 = P[i, 1]
-        p2 = P[i, 2]
-        g0 = g[i, 0]
-        g1 = g[i, 1]
-        g2 = g[i, 2]
-        if on:
-            k = kappa[i]
-            g0 += k * (p0 - X[i, 0])
-            g1 += k * (p1 - X[i, 1])
-            g2 += k * (p2 - X[i, 2])
-            g[i, 0] = g0
-            g[i, 1] = g1
-            g[i, 2] = g2
-        r0 = -g0
-        r1 = -g1
-        r2 = -g2
-        if pinned[i]:
-            P[i, 0] = X[i, 0]
-            P[i, 1] = X[i, 1]
-            P[i, 2] = X[i, 2]
-            V[i, 0] = 0.0
-            V[i, 1] = 0.0
-            V[i, 2] = 0.0
-            R[i, 0] = r0
-            R[i, 1] = r1
-            R[i, 2] = r2
-            v2[i] = 0.0
-            continue
-        if i == c and not kin:
-            r0 += F[0]
-            r1 += F[1]
-            r2 += F[2]
-        R[i, 0] = r0
-        R[i, 1] = r1
-        R[i, 2] = r2
-        gm = gamma[i]
-        im = inv_m[i]
-        v0 = V[i, 0]
-        v1 = V[i, 1]
-        w2 = V[i, 2]
-        a0 = (r0 - gm * v0) * im
-        a1 = (r1 - gm * v1) * im
-        a2 = (r2 - gm * w2) * im
-        if symplectic:
-            v0 += dt * a0
-            v1 += dt * a1
-            w2 += dt * a2
-            p0 += dt * v0
-            p1 += dt * v1
-            p2 += dt * w2
-        else:
-            p0 += dt * v0
-            p1 += dt * v1
-            p2 += dt * w2
-            v0 += dt * a0
-            v1 += dt * a1
-            w2 += dt * a2
-        P[i, 0] = p0
-        P[i, 1] = p1
-        P[i, 2] = p2
-        V[i, 0] = v0
-        V[i, 1] = v1
-        V[i, 2] = w2
-        s = v0 * v0 + v1 * v1 + w2 * w2
-        v2[i] = s
-        if not s == s:
-            bad = True
-        elif s > vmax:
-            vmax = s
-            imax = i
-        e0 = p0 - P_ref[i, 0]
-        e1 = p1 - P_ref[i, 1]
-        e2 = p2 - P_ref[i, 2]
-        dd = e0 * e0 + e1 * e1 + e2 * e2
-        if dd > dmax:
-            dmax = dd
-    if kin and not pinned[c]:  # displacement-controlled contact
-        for d in range(3):
-            P[c, d] = target[d]
-            V[c, d] = target_vel[d]
-            R[c, d] = 0.0
-        s = target_vel[0] ** 2 + target_vel[1] ** 2 + target_vel[2] ** 2
-        v2[c] = s
-        if s > v2[imax]:
-            imax = c
-            vmax = s
-        e0 = P[c, 0] - P_ref[c, 0]
-        e1 = P[c, 1] - P_ref[c, 1]
-        e2 = P[c, 2] - P_ref[c, 2]
-        dmax = max(dmax, e0 * e0 + e1 * e1 + e2 * e2)
-    return vmax, imax, dmax, bad
-
-
-@jit
-def whole_steps(n_steps, heat, edges, nodes_c, tether, state, contact, region, limits,
-                out):  # pragma: no cover - compiled
-    """``n_steps`` steps of the §2 loop in place (groups: module docstring);
-    out = [steps done, flag (OK 0, UNSTABLE 1, REFRESH 2), fastest node]."""
-    nodes, elist = region
+    X, _inv_m, _gamma, pinned, _symplectic = nodes_c
+    c, Fs, qs, tgts, tvs, kin, dt, area_c, mass_c, gamma_c, off = drive
+    nodes = region
     P_ref, tol2, Lmin2 = limits
-    P, _V, g, _R, _v2 = state
-    T = heat[12]  # the temperature buffer of the heat group (see heat_group)
-    c, _F, _kin, _target, _target_vel, dt, qc, Qc = contact
+    f_log, p_log, s_log, want_speed, eq_every, eq_step0, eq_f, eq_v = log
     nn = nodes.shape[0]
-    # every node and every edge (nodes, elist sorted: then nodes[i] = i, elist[e] = e):
-    # skip the indirection (LLVM unswitches the loops on this flag)
-    full = nn == P.shape[0] and elist.shape[0] == edges[0].shape[0]
+    # every node (nodes sorted: then nodes[i] = i): skip the indirection
+    full = nn == P.shape[0]
+    multi = Fs.shape[0] > 1
+    nblk = (nn + BLOCK - 1) // BLOCK
+    in_work = False  # the ping-pong buffer holds the field
     done = 0
     flag = 0
     imax = 0
-    for _s in range(n_steps):
-        _heat_phase(heat, nn, nodes, full, c, Qc, qc)
-        _force_phase(P, T, g, edges, nn, nodes, elist, full)
-        vmax, imax, dmax, bad = _update_phase(state, nodes_c, tether, contact, P_ref, nn,
-                                              nodes, full)
+    eq = 0
+    sc = 1.0
+    fld = theta
+    steady = mode == 3
+    for s in range(n_steps):
+        j = off + s if multi else 0
+        qc = qs[j]
+        Qc = qc * area_c
+        F = Fs[j]
+        vo0 = V[c, 0]
+        vo1 = V[c, 1]
+        vo2 = V[c, 2]
+        # 1. heat
+        if mode == 0 or mode == 2:
+            n_it = sweeps if mode == 0 else n_sub
+            for _w in range(n_it):
+                src = work if in_work else theta
+                dst = theta if in_work else work
+                if par:
+                    sweep_p(Kp, Ki, Kd, hg, src, dst, nn, nodes, full, c, Qc, mode == 0)
+                else:
+                    sweep_s(Kp, Ki, Kd, hg, src, dst, nn, nodes, full, c, Qc, mode == 0)
+                in_work = not in_work
+            fld = work if in_work else theta
+        elif mode == 1:
+            _gauss_seidel(Kp, Ki, Kd, diag_slot, hg, theta, sweeps, omega, nn, nodes, full, c,
+                          Qc)
+        else:
+            fld = u
+            sc = qc
+        # 2. thermal force; 3. tether and update
+        if par:
+            force_p(P, fld, sc, T0, chunks, g, nodes, full)
+            update_p(P, V, g, nodes_c, tether, c, F, kin, tgts[j], tvs[j], dt, P_ref, nn,
+                     nodes, full, want_speed, red)
+        else:
+            force_s(P, fld, sc, T0, chunks, g, nodes, full)
+            update_s(P, V, g, nodes_c, tether, c, F, kin, tgts[j], tvs[j], dt, P_ref, nn,
+                     nodes, full, want_speed, red)
+        vmax = -1.0
+        imax = 0
+        dmax = 0.0
+        bad = False
+        rmax = 0.0
+        spd = 0.0
+        for b in range(nblk):  # block order: the same bits on any number of threads
+            if red[b, 0] > vmax:
+                vmax = red[b, 0]
+                imax = int(red[b, 1])
+            dmax = max(dmax, red[b, 2])
+            bad = bad or red[b, 3] != 0.0
+            rmax = max(rmax, red[b, 4])
+            spd += red[b, 5]
+        # the step's log: contact force (reaction under displacement control), position, speed
+        if kin:
+            f_log[j, 0] = mass_c * (V[c, 0] - vo0) / dt + gamma_c * V[c, 0] + g[c, 0]
+            f_log[j, 1] = mass_c * (V[c, 1] - vo1) / dt + gamma_c * V[c, 1] + g[c, 1]
+            f_log[j, 2] = mass_c * (V[c, 2] - vo2) / dt + gamma_c * V[c, 2] + g[c, 2]
+        p_log[j, 0] = P[c, 0]
+        p_log[j, 1] = P[c, 1]
+        p_log[j, 2] = P[c, 2]
+        s_log[j] = spd
         done += 1
         if bad or vmax * dt * dt > Lmin2:
             flag = 1
             break
+        if eq_every > 0 and (eq_step0 + done) % eq_every == 0:
+            vm = math.sqrt(vmax) if vmax > 0.0 else 0.0
+            if not (math.sqrt(rmax) > eq_f) and not (vm * dt > eq_v):
+                eq = 1
         if dmax > tol2:
             flag = 2
+        if eq == 1 or flag != 0:
             break
+    if done > 0:
+        mode_field = 2 if steady else (1 if in_work else 0)
+        F = Fs[off + done - 1 if multi else 0]
+        if par:
+            finish_p(P, V, g, R, v2, pinned, c, F, kin, fld, sc, mode_field, theta, T, T0, nn,
+                     nodes, full)
+        else:
+            finish_s(P, V, g, R, v2, pinned, c, F, kin, fld, sc, mode_field, theta, T, T0, nn,
+                     nodes, full)
     out[0] = done
     out[1] = flag
     out[2] = imax
+    out[3] = eq
 
 
-def whole_steps_numpy(n_steps, heat, edges, nodes_c, tether, state, contact, region, limits,
-                      out, incidence):
+def whole_steps_numpy(n_steps, heat, edges, nodes_c, tether, state, drive, region, limits,
+                      log, out, incidence):
     """Numpy twin of :func:`whole_steps` (vectorised over all nodes and edges; the region acts
-    through the zero gains and the pinned mask). incidence: ``(n, n_e)`` CSR of ones."""
+    through the zero gains and the pinned mask). ``edges = (i, j, k_edge, k_node, literal)``
+    (``edges_group``); incidence: ``(n, n_e)`` CSR of ones."""
     (mode, sweeps, omega, n_sub, Kp, Ki, Kd, diag_slot, hg, u, theta, _work, T, T0) = heat
     ei, ej, ke, kv, literal = edges
     X, inv_m, gamma, pinned, symplectic = nodes_c
     on, kappa = tether
     P, V, g, R, v2 = state
-    c, F, kin, target, target_vel, dt, qc, Qc = contact
+    c, Fs, qs, tgts, tvs, kin, dt, area_c, mass_c, gamma_c, off = drive
     P_ref, tol2, Lmin2 = limits
+    f_log, p_log, s_log, want_speed, eq_every, eq_step0, eq_f, eq_v = log
     n = theta.size
     K = sp.csr_matrix((Kd, Ki, Kp), shape=(n, n))
     free = hg != 0.0
+    multi = Fs.shape[0] > 1
     b = np.zeros_like(theta)
-    b[c] = Qc
-    done, flag, imax = 0, 0, 0
+    done, flag, imax, eq = 0, 0, 0, 0
     acc = np.empty_like(V)
+    update = symplectic_euler_step if symplectic else forward_euler_step
     for _s in range(n_steps):
+        j = off + _s if multi else 0
+        qc = float(qs[j])
+        b[c] = qc * area_c
+        F = Fs[j]
+        Vc_old = V[c].copy()
         if mode == 0:
             for _w in range(sweeps):
                 theta += hg * (b - K @ theta)
@@ -334,15 +282,17 @@ def whole_steps_numpy(n_steps, heat, edges, nodes_c, tether, state, contact, reg
         np.negative(g, out=R)
         if not kin:
             R[c] += F
-        update = symplectic_euler_step if symplectic else forward_euler_step
         update(P, V, R, inv_m[:, None], gamma[:, None], dt, acc)
         P[pinned] = X[pinned]
         V[pinned] = 0.0
         if kin:
-            P[c] = target
-            V[c] = target_vel
+            P[c] = tgts[j]
+            V[c] = tvs[j]
             R[c] = 0.0
+            f_log[j] = mass_c * (V[c] - Vc_old) / dt + gamma_c * V[c] + g[c]
         np.einsum("ij,ij->i", V, V, out=v2)
+        p_log[j] = P[c]
+        s_log[j] = float(np.sqrt(v2).sum()) if want_speed else 0.0
         done += 1
         if np.isnan(v2).any():
             flag = 1
@@ -351,11 +301,19 @@ def whole_steps_numpy(n_steps, heat, edges, nodes_c, tether, state, contact, reg
         if v2[imax] * dt * dt > Lmin2:
             flag = 1
             break
+        if eq_every > 0 and (eq_step0 + done) % eq_every == 0:
+            mf = ~pinned
+            r2 = np.einsum("ij,ij->i", R[mf], R[mf])
+            rmax = float(r2.max()) if r2.size else 0.0
+            vmax = float(v2[mf].max()) if r2.size else 0.0
+            if not (math.sqrt(rmax) > eq_f) and not (math.sqrt(vmax) * dt > eq_v):
+                eq = 1
         dP = P - P_ref
         if float(np.einsum("ij,ij->i", dP, dP).max()) > tol2:
             flag = 2
+        if eq or flag:
             break
-    out[0], out[1], out[2] = done, flag, imax
+    out[0], out[1], out[2], out[3] = done, flag, imax, eq
 
 
 # ------------------------------------------------------------------------------ groups
@@ -367,7 +325,8 @@ def heat_group(mode: int, sweeps: int, omega: float, n_sub: int, K, diag_slot, g
 
 
 def edges_group(edges, k_edge, k_node, literal: bool) -> tuple:
-    """``edges`` group from edges ``(n_e, 2)`` and the conductivity arrays (float64)."""
+    """``edges`` group of the numpy twin from edges ``(n_e, 2)`` and the conductivity arrays
+    (float64): ``(i, j, k_edge, k_node, literal)``."""
     e = np.asarray(edges)
     return (np.ascontiguousarray(e[:, 0], dtype=np.int64),
             np.ascontiguousarray(e[:, 1], dtype=np.int64),
@@ -375,6 +334,57 @@ def edges_group(edges, k_edge, k_node, literal: bool) -> tuple:
             np.ascontiguousarray(k_node, dtype=np.float64), bool(literal))
 
 
+def edge_chunks(edges, nodes, edge_ids, n_chunks: int, k_edge, k_node, literal: bool) -> tuple:
+    """``chunks`` group of the force phase (``heatsim._compiled.step_phases``).
+
+    edges ``(n_e, 2)`` (ends a, b); nodes: sorted ids of the stepped nodes; edge_ids: sorted
+    ids of the stepped edges; n_chunks contiguous chunks of the stepped nodes with about equal
+    numbers of edge ends. Chunk r lists, in edge order, the stepped edges with an end among its
+    nodes, with the flags of the ends it owns. One conductivity for every edge is passed as the
+    scalar k0 (mode 0), so the pass reads no conductivity array."""
+    e = np.asarray(edges, dtype=np.int64)[edge_ids]
+    n = len(k_node)
+    nodes = np.asarray(nodes, dtype=np.int64)
+    deg = np.bincount(e.ravel(), minlength=n)[nodes]
+    n_chunks = max(1, min(int(n_chunks), len(nodes)))
+    cum = np.cumsum(deg)
+    cuts = np.searchsorted(cum, cum[-1] * np.arange(1, n_chunks) / n_chunks) if len(nodes) \
+        else np.zeros(n_chunks - 1, dtype=np.int64)
+    nptr = np.concatenate([[0], cuts, [len(nodes)]]).astype(np.int64)
+    owner = np.full(n, -1, dtype=np.int64)
+    for r in range(n_chunks):
+        owner[nodes[nptr[r]:nptr[r + 1]]] = r
+    oa, ob = owner[e[:, 0]], owner[e[:, 1]]
+    ids = np.arange(len(e), dtype=np.int64)
+    same = oa == ob
+    # entries: (chunk, edge position, flags); an edge across two chunks appears in both
+    ch = np.concatenate([oa, ob[~same]])
+    pos = np.concatenate([ids, ids[~same]])
+    fl = np.concatenate([np.where(same, 3, 1), np.full(int((~same).sum()), 2)])
+    keep = ch >= 0
+    ch, pos, fl = ch[keep], pos[keep], fl[keep]
+    order = np.lexsort((pos, ch))
+    ch, pos, fl = ch[order], pos[order], fl[order]
+    cptr = np.zeros(n_chunks + 1, dtype=np.int64)
+    np.cumsum(np.bincount(ch, minlength=n_chunks), out=cptr[1:])
+    k_edge = np.ascontiguousarray(np.asarray(k_edge, dtype=np.float64)[edge_ids])
+    if literal:
+        mode, k0, k_entry = 2, 0.0, np.zeros(1)
+    elif len(k_edge) and np.all(k_edge == k_edge[0]):
+        mode, k0, k_entry = 0, float(k_edge[0]), np.zeros(1)
+    else:
+        mode, k0, k_entry = 1, 0.0, np.ascontiguousarray(k_edge[pos])
+    return (cptr, np.ascontiguousarray(e[pos, 0], dtype=np.int32),
+            np.ascontiguousarray(e[pos, 1], dtype=np.int32), k_entry,
+            np.ascontiguousarray(fl, dtype=np.uint8), nptr, int(mode), float(k0),
+            np.ascontiguousarray(k_node, dtype=np.float64))
+
+
 def limits_group(P_ref, refresh_tol2: float, step_len2: float) -> tuple:
     """``limits`` group: reference positions, (refresh_tol Lbar)^2 and L_min^2 (m^2)."""
     return (P_ref, float(refresh_tol2), float(step_len2))
+
+
+def reduction_rows(nn: int) -> np.ndarray:
+    """``red`` scratch for nn stepped nodes."""
+    return np.zeros((n_blocks(nn), RED_COLUMNS))

@@ -102,7 +102,9 @@ class ContactSource:
     young : E (Pa); thickness : h (m) of the Eq. 5 source
 
     ``source(F_vec, F_mag, P)`` is cached on the force vector for the laws that do not depend
-    on the state (a constant load costs nothing per step).
+    on the state (a constant load costs nothing per step); ``many(F_vecs, F_mags)`` is its
+    vectorised twin over a batch of forces for those laws (``state_free``), with the same
+    floating-point operations per force.
     """
 
     def __init__(self, law: str, sign: str, A_c: float, K_H: float, contact: int, X_c, n_c,
@@ -139,6 +141,33 @@ class ContactSource:
         if state_free:
             self._key, self._val = key, q
         return q
+
+    @property
+    def state_free(self) -> bool:
+        """True when q_c depends on the force only (not on the positions)."""
+        return self.law != "self_consistent"
+
+    def many(self, F_vecs, F_mags) -> np.ndarray:
+        """q_c (k,) for the forces F_vecs (k, 3) with |F| = F_mags (k,): ``__call__`` row by
+        row (the same operations, so the same bits), for the state-free laws only."""
+        if not self.state_free:
+            raise ParameterError(f"source {self.law!r}: depends on the state; allowed for "
+                                 f"many(): {[x for x in SOURCE_LAWS if x != 'self_consistent']}")
+        F_mags = np.asarray(F_mags, dtype=float)
+        nz = F_mags != 0.0
+        safe = np.where(nz, F_mags, 1.0)
+        if self.law == "hooke":
+            mag = source_magnitude(self.law, safe, self.A_c, self.K_H)
+        else:  # F**2 of a Python float is libm's pow, not always F*F: element by element
+            mag = np.array([source_magnitude(self.law, float(f), self.A_c, self.K_H,
+                                             young=self.young, thickness=self.thickness)
+                            for f in safe])
+        if self.sign == "literal":
+            F_hat = np.asarray(F_vecs, dtype=float) / safe[:, None]
+            mag = np.where(np.vecdot(F_hat, self.n_c) <= 0.0, mag, -mag)
+        else:
+            signed_source(1.0, self.sign, True)  # validates the sign option
+        return np.where(nz, mag, 0.0)
 
     def estimate(self, F_vec, F_mag: float) -> float:
         """q_c for the time-step bound (§5): the Hooke value when the law depends on the state

@@ -6,6 +6,17 @@ curve samples, the output snapshots and, every ``recheck_every`` steps of an aut
 the time step re-evaluated on the current state. Hold phases end early at equilibrium (§4
 tolerances); closure drift over hold phases is detected (§3 F3, §4 L) and reported as
 ``drifting`` with a DriftWarning.
+
+Batched path. When the model's stepper is the fused kernel (``FusedStepper.drive``), the loop
+runs the kernel for a batch of steps between the points where it must look: a guard check
+(every ``guard_every`` steps), a time-step recheck (every ``recheck_every``), an output time,
+the end of a segment (its last, shorter step is a batch of its own) and ``max_steps``. Inside
+a batch the kernel takes each step's force (or contact target) from arrays built here with the
+operations of the step-by-step loop, runs the speed guard and the equilibrium test (every
+``equilibrium_every`` steps of a hold) itself, and logs per step the contact force, the
+contact position and the sum of the speeds, from which the curve samples and the drift
+samples are taken afterwards. The trajectory is the one of the step-by-step loop: same
+states, curves and stopping step (tests/heatsim/model/test_simulate_batched.py).
 """
 
 from __future__ import annotations
@@ -18,9 +29,13 @@ import numpy as np
 from heatsim.dynamics.guards import DriftDetector
 from heatsim.dynamics.integrate import check_time_step, equilibrium_reached, stable_time_step
 from heatsim.errors import DriftWarning, ParameterError, StabilityError
+from heatsim.model.protocols import Segment
 from heatsim.model.trajectory import Trajectory
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "MAX_BATCH"]
+
+#: most steps of one kernel batch (the size of its per-step log)
+MAX_BATCH = 4096
 
 
 class _MaxSteps(Exception):
@@ -31,7 +46,7 @@ def _initial_time_step(model, F_peak, d_hat):
     """(dt0, auto): the §5 step for the peak load (or the requested dt, checked)."""
     o = model.options
     K_peak = model.stiffness_bound(F_peak, d_hat)
-    model.closure.check_load(F_peak, d_hat, stacklevel=4)
+    model.closure.check_load(F_peak, d_hat, stacklevel=5)
     dt0, node0, _ = stable_time_step(model.masses, model.damping, K_peak, model.mech_free,
                                      o.integrator, o.safety)
     gamma_c = model.damping[model.contact]
@@ -50,6 +65,16 @@ def _initial_time_step(model, F_peak, d_hat):
     return dt0, o.dt is None
 
 
+def _values(seg, taus: np.ndarray) -> np.ndarray:
+    """``seg.value(tau)`` for every tau (the same operations as `Segment.value`)."""
+    if type(seg).value is not Segment.value:
+        return np.array([seg.value(float(x)) for x in taus])
+    if seg.duration == 0:
+        return np.full(taus.shape, float(seg.end))
+    s = np.minimum(np.maximum(taus / seg.duration, 0.0), 1.0)
+    return seg.start + s * (seg.end - seg.start)
+
+
 def simulate(model, protocol, output_times=None, record_every: int = 1,
              on_instability: str = "raise") -> Trajectory:
     """Run `protocol` on `model` from rest and return its Trajectory (see
@@ -59,125 +84,253 @@ def simulate(model, protocol, output_times=None, record_every: int = 1,
                              f"got {on_instability!r}")
     if not (isinstance(record_every, (int, np.integer)) and record_every >= 1):
         raise ParameterError(f"record_every: allowed range integer >= 1; got {record_every!r}")
-    o = model.options
-    model.reset()
-    st = model.state
-    guard = model.guard
-    disp = protocol.kind == "displacement"
-    d_hat = np.asarray(protocol.direction, float)
-    peak = protocol.max_magnitude
-    F_peak = model.K_H * peak if disp else peak
-    dt0, auto = _initial_time_step(model, F_peak, d_hat)
-    dt = dt0
-    outs = np.sort(np.asarray([] if output_times is None else output_times, float))
-    k_out = 0
-    positions, temps = {}, {}
-    c = model.contact
-    Xc = model.X[c]
-    times, force, displ = [0.0], [0.0], [0.0]
-    drift = DriftDetector(o.drift_windows, o.drift_ratio, 0.0)
-    drifting = False
-    equilibrium = False
-    status, message = "ok", ""
-    n_free = int(model.free.sum())
-    mf = model.mech_free
-    n_outs = len(outs)
-    F_buf = np.zeros(3)
-    sp_buf = np.zeros(model.n)
-    Xc_d = float(Xc @ d_hat)
-    t_wall = time.perf_counter()
-    t = 0.0
+    return _Run(model, protocol, output_times, int(record_every)).run(on_instability)
 
-    def snapshots():  # store the output times reached by t
-        nonlocal k_out
-        while k_out < n_outs and t >= outs[k_out] - 1e-12 * max(t, 1.0):
-            positions[float(outs[k_out])] = st.P.copy()
-            temps[float(outs[k_out])] = st.T.copy()
-            k_out += 1
 
-    try:
-        for seg in protocol.segments:
-            hold = seg.kind == "hold"
-            equilibrium = False
-            if hold:
-                drift.reset()
-            tau = 0.0
-            eps = 1e-12 * max(seg.duration, 1e-300)
-            while tau < seg.duration - eps:
-                if st.n_steps >= o.max_steps:
-                    raise _MaxSteps()
-                h = min(dt, seg.duration - tau)
-                val = seg.value(tau)
-                if disp:
-                    u_next = seg.value(tau + h)
-                    model.advance(model.K_H * val * d_hat, h, target=Xc + u_next * d_hat,
-                                  target_velocity=seg.rate * d_hat)
-                else:
-                    np.multiply(d_hat, val, out=F_buf)
-                    model.advance(F_buf, h, F_mag=abs(val))
-                tau += h
-                t += h
-                step = st.n_steps
-                v2 = guard.check_motion(step, st.V, h, st.v2, st.imax)
-                if step % o.guard_every == 0:
-                    guard.check_state(step, st.P, v2, h)
-                if hold:
-                    np.sqrt(v2, out=sp_buf)  # pinned nodes have v2 = 0
-                    sp_sum = float(sp_buf.sum())
-                    if not mf[c]:
-                        sp_sum -= float(sp_buf[c])
-                    drift.add(sp_sum / max(n_free, 1))
-                if step % record_every == 0:
-                    times.append(t)
-                    force.append(float(st.reaction @ d_hat) if disp else val)
-                    displ.append(float(st.P[c] @ d_hat) - Xc_d)
-                if k_out < n_outs:
-                    snapshots()
-                if auto and step % o.recheck_every == 0:
-                    K = model.closure.stiffness(st.P, st.T)
-                    dt_now, _, _ = stable_time_step(
-                        model.masses, model.damping, K, mf, o.integrator, o.safety,
-                        V=st.V, L_min=model.L_min, speed_fraction=o.speed_fraction)
-                    dt = min(dt0, dt_now)
-                if hold and step % o.equilibrium_every == 0:
-                    F_mag = abs(val) * (model.K_H if disp else 1.0)
-                    if equilibrium_reached(st.R, st.V, h, mf, F_mag, model.L_bar,
-                                           o.equilibrium_force_tol, o.equilibrium_motion_tol):
-                        equilibrium = True
-                        t += seg.duration - tau  # the rest of the hold is skipped
-                        break
-            if hold:
-                drifting = _hold_drifts(model, drift, seg, dt, F_peak, equilibrium)
-                snapshots()
-        if times[-1] != t:
-            times.append(t)
-            force.append(float(st.reaction @ d_hat))
-            displ.append(float((st.P[c] - Xc) @ d_hat))
-    except StabilityError as err:
-        if on_instability == "raise":
+class _Run:
+    """One simulate call: the loop state (time, samples, drift, snapshots)."""
+
+    def __init__(self, model, protocol, output_times, record_every):
+        o = model.options
+        model.reset()
+        self.model, self.protocol, self.record_every = model, protocol, record_every
+        self.o = o
+        self.st = model.state
+        self.disp = protocol.kind == "displacement"
+        self.d_hat = np.asarray(protocol.direction, float)
+        peak = protocol.max_magnitude
+        self.F_peak = model.K_H * peak if self.disp else peak
+        self.dt0, self.auto = _initial_time_step(model, self.F_peak, self.d_hat)
+        self.dt = self.dt0
+        self.outs = np.sort(np.asarray([] if output_times is None else output_times, float))
+        self.k_out = 0
+        self.positions, self.temps = {}, {}
+        self.c = model.contact
+        self.Xc = model.X[self.c]
+        self.Xc_d = float(self.Xc @ self.d_hat)
+        self.times, self.force, self.displ = [0.0], [0.0], [0.0]
+        self.drift = DriftDetector(o.drift_windows, o.drift_ratio, 0.0)
+        self.n_free = int(model.free.sum())
+        self.mf = model.mech_free
+        self.F_buf = np.zeros(3)
+        self.sp_buf = np.zeros(model.n)
+        self.t = 0.0
+        # the fused stepper runs batches of steps; any other stepper one step at a time
+        self.drive = getattr(model.stepper, "drive", None)
+
+    # ------------------------------------------------------------------------ bookkeeping
+    def snapshots(self):
+        """Store the output times reached by t."""
+        outs, st, t = self.outs, self.st, self.t
+        while self.k_out < len(outs) and t >= outs[self.k_out] - 1e-12 * max(t, 1.0):
+            self.positions[float(outs[self.k_out])] = st.P.copy()
+            self.temps[float(outs[self.k_out])] = st.T.copy()
+            self.k_out += 1
+
+    def recheck(self):
+        """The §5 step on the current state (every recheck_every steps of an automatic run)."""
+        m, st, o = self.model, self.st, self.o
+        K = m.closure.stiffness(st.P, st.T)
+        dt_now, _, _ = stable_time_step(m.masses, m.damping, K, self.mf, o.integrator, o.safety,
+                                        V=st.V, L_min=m.L_min, speed_fraction=o.speed_fraction)
+        self.dt = min(self.dt0, dt_now)
+
+    # ------------------------------------------------------------------------ stepping
+    def step_once(self, seg, tau, hold) -> tuple[float, bool]:
+        """One step through ``model.advance``; returns (tau, equilibrium reached)."""
+        m, st, o = self.model, self.st, self.o
+        h = min(self.dt, seg.duration - tau)
+        val = seg.value(tau)
+        d_hat = self.d_hat
+        if self.disp:
+            u_next = seg.value(tau + h)
+            m.advance(m.K_H * val * d_hat, h, target=self.Xc + u_next * d_hat,
+                      target_velocity=seg.rate * d_hat)
+        else:
+            np.multiply(d_hat, val, out=self.F_buf)
+            m.advance(self.F_buf, h, F_mag=abs(val))
+        tau += h
+        self.t += h
+        step = st.n_steps
+        v2 = m.guard.check_motion(step, st.V, h, st.v2, st.imax)
+        if step % o.guard_every == 0:
+            m.guard.check_state(step, st.P, v2, h)
+        if hold:
+            sp_buf = self.sp_buf
+            np.sqrt(v2, out=sp_buf)  # pinned nodes have v2 = 0
+            sp_sum = float(sp_buf.sum())
+            if not self.mf[self.c]:
+                sp_sum -= float(sp_buf[self.c])
+            self.drift.add(sp_sum / max(self.n_free, 1))
+        if step % self.record_every == 0:
+            self.times.append(self.t)
+            self.force.append(float(st.reaction @ d_hat) if self.disp else val)
+            self.displ.append(float(st.P[self.c] @ d_hat) - self.Xc_d)
+        if self.k_out < len(self.outs):
+            self.snapshots()
+        if self.auto and step % o.recheck_every == 0:
+            self.recheck()
+        if hold and step % o.equilibrium_every == 0:
+            F_mag = abs(val) * (m.K_H if self.disp else 1.0)
+            if equilibrium_reached(st.R, st.V, h, self.mf, F_mag, m.L_bar,
+                                   o.equilibrium_force_tol, o.equilibrium_motion_tol):
+                return tau, True
+        return tau, False
+
+    def _plan(self, seg, tau) -> tuple[float, np.ndarray, np.ndarray]:
+        """(h, tau_s, t_s): the steps of the next batch, tau_s and t_s (k + 1,) the segment and
+        run times before each step and after the last (sums in step order, as the loop's)."""
+        o, n, dt = self.o, self.st.n_steps, self.dt
+        if not dt <= seg.duration - tau:  # the segment's last, shorter step
+            h = seg.duration - tau
+            return h, np.array([tau, tau + h]), np.array([self.t, self.t + h])
+        k_max = min(MAX_BATCH, o.guard_every - n % o.guard_every, o.max_steps - n)
+        if self.auto:
+            k_max = min(k_max, o.recheck_every - n % o.recheck_every)
+        steps = np.full(k_max + 1, dt)
+        steps[0] = tau
+        taus = np.cumsum(steps)
+        eps = 1e-12 * max(seg.duration, 1e-300)
+        ok = (taus[:-1] < seg.duration - eps) & (dt <= seg.duration - taus[:-1])
+        k = int(np.argmin(ok)) if not ok.all() else k_max
+        steps[0] = self.t
+        ts = np.cumsum(steps[:k + 1])
+        if self.k_out < len(self.outs):  # stop at the step that reaches the next output time
+            out = self.outs[self.k_out]
+            hit = ts[1:] >= out - 1e-12 * np.maximum(ts[1:], 1.0)
+            if hit.any():
+                k = int(np.argmax(hit)) + 1
+        return dt, taus[:k + 1], ts[:k + 1]
+
+    def batch(self, seg, tau, hold) -> tuple[float, bool]:
+        """A batch of steps through the fused kernel; returns (tau, equilibrium reached)."""
+        m, st, o = self.model, self.st, self.o
+        h, taus, ts = self._plan(seg, tau)
+        k = len(taus) - 1
+        vals = _values(seg, taus[:k])
+        d_hat = self.d_hat
+        eq = None
+        if self.disp:
+            forces = (m.K_H * vals)[:, None] * d_hat
+            targets = self.Xc + _values(seg, taus[1:])[:, None] * d_hat
+            vel = np.broadcast_to(seg.rate * d_hat, (k, 3))
+        else:
+            forces = vals[:, None] * d_hat
+            targets = vel = None
+        if hold and k > 1 and not np.all(vals == vals[0]):  # a hold with a varying load
+            return self.step_once(seg, tau, hold)
+        if hold:
+            F_mag = abs(float(vals[0])) * (m.K_H if self.disp else 1.0)
+            eq = (o.equilibrium_every, o.equilibrium_force_tol * F_mag,
+                  o.equilibrium_motion_tol * m.L_bar)
+        n0 = st.n_steps
+        try:
+            done = self.drive(h, forces, targets, vel, speed=hold, equilibrium=eq)
+        except StabilityError:  # the steps before the trip count, as in the step-by-step loop
+            before = st.n_steps - n0 - 1
+            self._samples(n0, before, vals, ts, hold)
+            self.t = float(ts[before])
             raise
-        status, message = "unstable", str(err)
-    except _MaxSteps:
-        status = "truncated"
-        message = (f"stopped at max_steps={o.max_steps} at t={t:.6g} s of "
-                   f"{protocol.duration:.6g} s")
-    wall = time.perf_counter() - t_wall
-    if drifting:
-        message = (message + "; " if message else "") + (
-            f"closure {o.closure} drifting: mean speed does not decay over the hold "
-            f"(docs/MODEL.md §3 F3, §4 L)")
-        warnings.warn(message, DriftWarning, stacklevel=3)
-    positions[float(t)] = st.P.copy()
-    temps[float(t)] = st.T.copy()
-    return Trajectory(
-        times=np.asarray(times), force=np.asarray(force), displacement=np.asarray(displ),
-        positions=positions, temperature=st.T.copy(), n_steps=st.n_steps, dt=float(dt0),
-        wall_time_per_step=wall / max(st.n_steps, 1), equilibrium=bool(equilibrium),
-        drifting=bool(drifting), status=status, message=message,
-        rest_points=model.X.copy(), faces=model.faces, temperatures=temps,
-        contact=c, supports=model.supports.copy(), bookkeeping=model.bookkeeping(),
-        heat_stats=dict(getattr(model.heat, "stats", {}) or {}),
-    )
+        fs = m.stepper
+        self._samples(n0, done - 1, vals, ts, hold)
+        # the batch's last step in the order of the step-by-step loop
+        self.t = float(ts[done])
+        step = st.n_steps
+        if step % o.guard_every == 0:
+            m.guard.check_state(step, st.P, st.v2, h)
+        if hold:
+            self.drift.add(float(fs.log_speed[done - 1]) / max(self.n_free, 1))
+        if step % self.record_every == 0:
+            self._record(self.t, float(vals[done - 1]), fs.log_force[done - 1],
+                         fs.log_contact[done - 1])
+        if self.k_out < len(self.outs):
+            self.snapshots()
+        if self.auto and step % o.recheck_every == 0:
+            self.recheck()
+        return float(taus[done]), bool(fs.reached)
+
+    def _record(self, t, val, reaction, contact):
+        self.times.append(t)
+        self.force.append(float(reaction @ self.d_hat) if self.disp else val)
+        self.displ.append(float(contact @ self.d_hat) - self.Xc_d)
+
+    def _samples(self, n0, rows, vals, ts, hold):
+        """Curve and drift samples of the first `rows` steps of a batch from the kernel's log."""
+        if rows <= 0:
+            return
+        fs = self.model.stepper
+        if hold:
+            for x in (fs.log_speed[:rows] / max(self.n_free, 1)).tolist():
+                self.drift.add(x)
+        r = np.flatnonzero((n0 + 1 + np.arange(rows)) % self.record_every == 0)
+        if r.size:
+            self.times.extend(ts[r + 1].tolist())
+            if self.disp:
+                self.force.extend(np.vecdot(fs.log_force[r], self.d_hat).tolist())
+            else:
+                self.force.extend(vals[r].tolist())
+            self.displ.extend((np.vecdot(fs.log_contact[r], self.d_hat) - self.Xc_d).tolist())
+
+    # ------------------------------------------------------------------------ the run
+    def run(self, on_instability) -> Trajectory:
+        m, st, o = self.model, self.st, self.o
+        protocol = self.protocol
+        drifting = equilibrium = False
+        status, message = "ok", ""
+        t_wall = time.perf_counter()
+        try:
+            for seg in protocol.segments:
+                hold = seg.kind == "hold"
+                equilibrium = False
+                if hold:
+                    self.drift.reset()
+                tau = 0.0
+                eps = 1e-12 * max(seg.duration, 1e-300)
+                while tau < seg.duration - eps:
+                    if st.n_steps >= o.max_steps:
+                        raise _MaxSteps()
+                    if self.drive is not None:
+                        tau, equilibrium = self.batch(seg, tau, hold)
+                    else:
+                        tau, equilibrium = self.step_once(seg, tau, hold)
+                    if equilibrium:
+                        self.t += seg.duration - tau  # the rest of the hold is skipped
+                        break
+                if hold:
+                    drifting = _hold_drifts(m, self.drift, seg, self.dt, self.F_peak,
+                                            equilibrium)
+                    self.snapshots()
+            if self.times[-1] != self.t:
+                self.times.append(self.t)
+                self.force.append(float(st.reaction @ self.d_hat))
+                self.displ.append(float((st.P[self.c] - self.Xc) @ self.d_hat))
+        except StabilityError as err:
+            if on_instability == "raise":
+                raise
+            status, message = "unstable", str(err)
+        except _MaxSteps:
+            status = "truncated"
+            message = (f"stopped at max_steps={o.max_steps} at t={self.t:.6g} s of "
+                       f"{protocol.duration:.6g} s")
+        wall = time.perf_counter() - t_wall
+        if drifting:
+            message = (message + "; " if message else "") + (
+                f"closure {o.closure} drifting: mean speed does not decay over the hold "
+                f"(docs/MODEL.md §3 F3, §4 L)")
+            warnings.warn(message, DriftWarning, stacklevel=4)
+        t = float(self.t)
+        self.positions[t] = st.P.copy()
+        self.temps[t] = st.T.copy()
+        return Trajectory(
+            times=np.asarray(self.times), force=np.asarray(self.force),
+            displacement=np.asarray(self.displ), positions=self.positions,
+            temperature=st.T.copy(), n_steps=st.n_steps, dt=float(self.dt0),
+            wall_time_per_step=wall / max(st.n_steps, 1), equilibrium=bool(equilibrium),
+            drifting=bool(drifting), status=status, message=message,
+            rest_points=m.X.copy(), faces=m.faces, temperatures=self.temps,
+            contact=self.c, supports=m.supports.copy(), bookkeeping=m.bookkeeping(),
+            heat_stats=dict(getattr(m.heat, "stats", {}) or {}),
+        )
 
 
 def _hold_drifts(model, drift, seg, dt, F_peak, equilibrium) -> bool:

@@ -1,11 +1,18 @@
 """FusedStepper: the fused whole-step kernel as a stepper of `HeatAnalogyModel` (docs/MODEL.md §2).
 
-One call advances the model by ``n_steps`` steps of the literal loop (§2) without leaving
-compiled code (``heatsim._compiled.whole_step``): heat (Eq. 9-12: Jacobi / Gauss-Seidel
-relaxation sweeps, explicit sub-steps, or the steady field as ``q_c`` times a cached unit
-response), the thermal force (Eq. 17-19) plus the tether of closure A (§4 A), and the Eq. 22
-(or symplectic) update with the supports pinned, the speed guard (§5) and the
-geometry-refresh test (§5 "re-solve T once any node has moved").
+One call advances the model by many steps of the literal loop (§2) without leaving compiled
+code (``heatsim._compiled.whole_step``): heat (Eq. 9-12: Jacobi / Gauss-Seidel relaxation
+sweeps, explicit sub-steps, or the steady field as ``q_c`` times a cached unit response), the
+thermal force (Eq. 17-19) plus the tether of closure A (§4 A), and the Eq. 22 (or symplectic)
+update with the supports pinned, the speed guard (§5), the geometry-refresh test (§5 "re-solve
+T once any node has moved") and, on request, the equilibrium test of §4.
+
+Two ways in: ``advance(force, dt, n_steps)`` (one force for every step, or one
+displacement-controlled step), and ``drive(dt, forces, targets, velocities)``: a batch with a
+force (or a contact target) per step, logging per step the contact force, the contact position
+and the sum of the node speeds, so that the simulate loop (``heatsim.model.simulate``) and the
+haptic loop (``heatsim.realtime.haptic``) run the kernel between the points where they must
+look instead of once per step.
 
 It is one more stepper over the model's `ModelState` (``model.state``), next to the model's
 reference stepper, and talks to the heat solve only through its public seam
@@ -16,9 +23,11 @@ not guessed: the closure's ``fused_form`` ("thermal": L, "tethered": A) and the 
 no saturation and the current geometry for the forces. `FusedStepper.unsupported(model)` says
 why not.
 
-Why it is fast (docs/PERFORMANCE.md): no allocation per step, every index array precomputed at
-construction, the thermal force in one pass over the edges, heat written straight into T,
-one dispatch per batch of steps instead of ~15 numpy calls and ~10 temporary arrays per step.
+Threads: ``threads=1`` runs the serial phases; ``threads >= 2`` the parallel ones (numba
+``prange`` over fixed node blocks, per-node gathers, reductions combined in block order) on
+meshes of at least ``PARALLEL_MIN_NODES`` stepped nodes. Both give the same bits for any
+thread count (tests/heatsim/realtime/test_parallel.py), so the choice is one of speed only
+(docs/PERFORMANCE.md).
 
 The steady shortcut is exact algebra, not an approximation: only q_c is non-zero (Eq. 4), so
 ``K_II theta = q_c A_c e_c`` has the solution ``theta = q_c u`` with ``u = K_II^{-1} A_c e_c``;
@@ -26,6 +35,9 @@ The steady shortcut is exact algebra, not an approximation: only q_c is non-zero
 
 The compiled kernel has a numpy twin (``backend="numpy"``) giving the same state within
 1e-12 relative (tests/heatsim/realtime/test_fused.py).
+
+Length: one stepper (construction, region, heat operator state, the two ways in and their
+bookkeeping) that is cut at the kernel seam already; splitting it would spread its state.
 """
 
 from __future__ import annotations
@@ -35,17 +47,23 @@ import math
 import numpy as np
 
 from heatsim._compiled import whole_step as kernel
+from heatsim._compiled._jit import MAX_THREADS, get_num_threads, set_num_threads
 from heatsim._compiled.guards import inverted_face
+from heatsim.dynamics.closures.base import Closure
 from heatsim.errors import ParameterError, StabilityError
 from heatsim.heat.base import HeatSolve
 
-__all__ = ["FusedStepper", "inverted_face", "HEAT_MODES", "CLOSURE_FORMS", "HAVE_NUMBA"]
+__all__ = ["FusedStepper", "inverted_face", "HEAT_MODES", "CLOSURE_FORMS", "HAVE_NUMBA",
+           "MAX_THREADS", "PARALLEL_MIN_NODES"]
 
 HAVE_NUMBA = kernel.HAVE_NUMBA
 #: heat phase of the kernel by the heat solve's ``fused_form``
 HEAT_MODES = kernel.HEAT_MODES
 #: force form of the kernel by the closure's ``fused_form``: the tether on or off
 CLOSURE_FORMS = {"thermal": False, "tethered": True}
+#: fewest stepped nodes for which ``threads >= 2`` runs the parallel phases (below, the
+#: start-up of a parallel loop costs more than it saves; docs/PERFORMANCE.md)
+PARALLEL_MIN_NODES = 8192
 
 
 def _heat_form(heat) -> str | None:
@@ -60,20 +78,24 @@ class FusedStepper:
     ----------
     model : HeatAnalogyModel whose closure and heat solve declare a ``fused_form``
     backend : "numba" (compiled, default) | "numpy" (vectorised twin, the reference)
+    threads : threads of the compiled kernel (1 = serial; 2 .. MAX_THREADS = the parallel
+        phases on meshes of at least PARALLEL_MIN_NODES nodes); the results do not depend on it
 
     The model's state (P, V, T, g, R, v2, reaction, time, n_steps) and its heat solve's field
     and ``stats`` are updated as ``model.step`` would; extra counters are in ``self.stats``
     (``refreshes``: re-assemblies of the heat operator, ``unit_solves``: steady unit-response
-    solves, ``calls``, ``steps``).
+    solves, ``calls``: kernel calls, ``steps``). After ``drive``: ``log_force``,
+    ``log_contact``, ``log_speed`` (the per-step log) and ``reached`` (equilibrium).
     """
 
-    def __init__(self, model, backend: str = "numba"):
+    def __init__(self, model, backend: str = "numba", threads: int = 1):
         why = self.unsupported(model)
         if why:
             raise ParameterError(f"FusedStepper: {why}")
         if backend not in ("numba", "numpy"):
             raise ParameterError(f"backend: allowed values ['numba', 'numpy']; got {backend!r}")
         self.backend = backend if HAVE_NUMBA else "numpy"
+        self.threads = threads
         self.model = m = model
         heat = m.heat
         self.mode = HEAT_MODES[heat.fused_form]
@@ -84,9 +106,10 @@ class FusedStepper:
         n, n_e = m.n, len(kern.edges)
         literal = kern.anisotropy == "literal"
         k = np.asarray(kern.k, float)
-        self._edges = kernel.edges_group(
-            kern.edges, np.zeros(n_e) if literal else np.broadcast_to(k, (n_e,)),
-            np.broadcast_to(k, (n,)) if literal else np.zeros(n), literal)
+        k_edge = np.zeros(n_e) if literal else np.broadcast_to(k, (n_e,))
+        k_node = np.broadcast_to(k, (n,)) if literal else np.zeros(n)
+        self._edges = kernel.edges_group(kern.edges, k_edge, k_node, literal)
+        self._conductivity = (k_edge, k_node, literal)
         self.tether = CLOSURE_FORMS[m.closure.fused_form]
         self._tether = (self.tether, np.ascontiguousarray(m.kappa, dtype=float))
         self.pinned = np.ascontiguousarray(~m.free)
@@ -98,19 +121,45 @@ class FusedStepper:
         self._work = np.zeros(n)
         self._T = np.full(n, self.T0)
         self._g = np.zeros((n, 3))
-        self._out = np.zeros(3, dtype=np.int64)
+        self._out = np.zeros(4, dtype=np.int64)
         self._u = np.zeros(n)
         self._u_version = -1
         self._heat_key = None
         self._heat_group = None
         self._limits_op = self._limits = None
-        self._source_per_step = m.options.source == "self_consistent"
-        self._zero3 = np.zeros(3)
+        # q_c from the force alone (the context's source law, not state-dependent): a batch of
+        # forces gets its sources in one vectorised call; else one kernel call per step
+        self._batch_source = (type(m.closure).source is Closure.source
+                              and m.source.state_free)
+        self._c = m.contact
+        self._mass_c = float(m.masses[m.contact])
+        self._gamma_c = float(m.damping[m.contact])
+        self._one = (np.zeros((1, 3)), np.zeros(1), np.zeros((1, 3)), np.zeros((1, 3)))
+        self._cap = 0
+        self._grow(1)
+        self.reached = False
         self.stats = dict(calls=0, steps=0, refreshes=0, unit_solves=0)
         self._P_seen = self._ref_seen = None
-        self._all = (np.arange(n, dtype=np.int64), np.arange(n_e, dtype=np.int64))
         self._incidence = m.mesh.incidence if self.backend == "numpy" else None
         self.set_region(None)
+
+    @property
+    def threads(self) -> int:
+        """Threads of the compiled kernel (1 = serial phases)."""
+        return self._threads
+
+    @threads.setter
+    def threads(self, value) -> None:
+        if not (isinstance(value, (int, np.integer)) and 1 <= value <= MAX_THREADS):
+            raise ParameterError(f"threads: allowed range integer in [1, {MAX_THREADS}] "
+                                 f"(numba's pool); got {value!r}")
+        self._threads = int(value)
+
+    @property
+    def parallel(self) -> bool:
+        """True when the next call runs the parallel phases."""
+        return (self.backend == "numba" and self._threads > 1
+                and len(self._region[0]) >= PARALLEL_MIN_NODES)
 
     def set_region(self, active) -> None:
         """Step only the nodes of the boolean mask `active` (n,) (None: all nodes).
@@ -122,7 +171,9 @@ class FusedStepper:
         """
         if active is None:
             self.region = None
-            self._region, pinned, self._active_f = self._all, self.pinned, None
+            self._region = (np.arange(self.model.n, dtype=np.int64),
+                            np.arange(len(self._edges[0]), dtype=np.int64))
+            pinned, self._active_f = self.pinned, None
         else:
             a = np.asarray(active, dtype=bool)
             if a.shape != (self.model.n,):
@@ -139,7 +190,18 @@ class FusedStepper:
             self._active_f = a.astype(float)
         m = self.model
         self._nodes = (m.X, self._inv_m, m.damping, pinned, self._symplectic)
+        self._red = kernel.reduction_rows(len(self._region[0]))
+        self._chunks = {}
         self._heat_key = None
+
+    def _chunks_for(self, n_chunks: int) -> tuple:
+        """The force phase's edge lists for n_chunks chunks of the stepped nodes (cached)."""
+        if n_chunks not in self._chunks:
+            k_edge, k_node, literal = self._conductivity
+            nodes, elist = self._region
+            self._chunks[n_chunks] = kernel.edge_chunks(self.model.kernel.edges, nodes, elist,
+                                                        n_chunks, k_edge, k_node, literal)
+        return self._chunks[n_chunks]
 
     @property
     def ghost(self) -> np.ndarray:
@@ -159,6 +221,8 @@ class FusedStepper:
 
             allowed = sorted(k for k, c in CLOSURES.items() if c.fused_form in CLOSURE_FORMS)
             return f"closure {closure.name!r} not fused (allowed: {allowed})"
+        if closure.kinematic_contact:
+            return f"closure {closure.name!r}: a kinematic contact is not fused"
         if o.saturation:
             return "saturation S not fused"
         if o.edge_weighting != "unweighted":
@@ -171,7 +235,6 @@ class FusedStepper:
         if model.force_geometry_rest:
             return "geometry 'rest' for the forces not fused"
         return ""
-
     # -- heat operator state --------------------------------------------------------------
     def _heat(self, dt, op=None):
         """(heat group, n_sub) for the operator `op` (default: the current one) and dt (cached
@@ -221,6 +284,7 @@ class FusedStepper:
             self._u_version = heat.version
             self.stats["unit_solves"] += 1
 
+
     # -- stepping ----------------------------------------------------------------------------
     def advance(self, force, dt: float, n_steps: int = 1, target=None, target_velocity=None):
         """Advance by `n_steps` steps of length dt (s) under the contact force vector `force`
@@ -229,26 +293,98 @@ class FusedStepper:
         Returns the contact force vector (applied, or the reaction F_c = m a + gamma V + g_c).
         Raises StabilityError (speed guard, §5) as ``model.step`` would.
         """
-        m = self.model
-        heat = m.heat
-        st = m.state
-        F = np.ascontiguousarray(force, dtype=float).reshape(3)
         kin = target is not None
         if kin and n_steps != 1:
             raise ParameterError("n_steps: displacement control advances one step per call")
-        n_steps = int(n_steps)
-        dt = float(dt)
-        F_mag = math.sqrt(float(F @ F))
-        c = m.contact
-        # a state-dependent source (self-consistent S) is re-evaluated every step
-        per_call = 1 if self._source_per_step else n_steps
-        tgt = self._zero3 if not kin else np.ascontiguousarray(target, dtype=float)
-        tv = self._zero3 if not kin else np.ascontiguousarray(target_velocity, dtype=float)
+        Fs, qs, tgts, tvs = self._one
+        Fs[0] = np.asarray(force, dtype=float).reshape(3)
+        if kin:
+            tgts[0] = np.asarray(target, dtype=float).reshape(3)
+            tvs[0] = np.asarray(target_velocity, dtype=float).reshape(3)
+        F = Fs[0]
+        self._run(float(dt), int(n_steps), Fs, qs, tgts, tvs, kin, False, None,
+                  math.sqrt(float(F @ F)))
+        return self.model.state.reaction.copy()
+
+    def drive(self, dt: float, forces, targets=None, velocities=None, *, speed: bool = False,
+              equilibrium=None) -> int:
+        """Advance ``len(forces)`` steps of dt (s), step s under the contact force
+        ``forces[s]`` (N, ``(k, 3)``), or (with ``targets``) with the contact
+        displacement-controlled at ``targets[s]`` (m, ``(k, 3)``) with ``velocities[s]``
+        (m/s); ``forces`` then set the source (Eq. 4-8, the convention F = K_H u of
+        ``model.step(probe=...)``).
+
+        speed : log the sum of |V_i| over the stepped nodes after every step (drift, §4 L)
+        equilibrium : None, or ``(every, force_tol_abs, motion_tol_abs)``: stop after the first
+            step whose number (the model's step count) is a multiple of ``every`` at which
+            ``max |F - g| <= force_tol_abs`` (N) and ``max |V| dt <= motion_tol_abs`` (m) on
+            the free nodes (§4; ``heatsim.dynamics.integrate.equilibrium_reached``)
+
+        Returns the steps done (fewer than k only at equilibrium; ``reached`` is then True).
+        The per-step log is in ``log_force[:done]`` (the applied force, or the reaction under
+        displacement control), ``log_contact[:done]`` (P_c) and ``log_speed[:done]``; it is
+        also written for the steps before a StabilityError (speed guard, §5), which is raised
+        as by ``advance``.
+        """
+        forces = np.ascontiguousarray(forces, dtype=float)
+        k = forces.shape[0]
+        if forces.shape != (k, 3) or k == 0:
+            raise ParameterError(f"forces: expected shape (k, 3) with k >= 1; got "
+                                 f"{forces.shape}")
+        kin = targets is not None
+        if kin:
+            targets = np.ascontiguousarray(targets, dtype=float)
+            velocities = np.ascontiguousarray(velocities, dtype=float)
+            if targets.shape != (k, 3) or velocities.shape != (k, 3):
+                raise ParameterError(f"targets, velocities: expected shape ({k}, 3); got "
+                                     f"{targets.shape}, {velocities.shape}")
+        else:
+            targets = velocities = forces
+        self._grow(k)
+        F_mag = np.sqrt(np.vecdot(forces, forces))  # row by row as F @ F in `advance`
+        qs = self.model.source.many(forces, F_mag) if self._batch_source else np.zeros(k)
+        eq = None
+        if equilibrium is not None:
+            every, f_tol, v_tol = equilibrium
+            eq = (int(every), float(f_tol), float(v_tol))
+        if k == 1:  # one row would be read as "the same row for every step"
+            Fs, q1, tgts, tvs = self._one
+            Fs[0], q1[0], tgts[0], tvs[0] = forces[0], qs[0], targets[0], velocities[0]
+            forces, qs, targets, velocities = Fs, q1, tgts, tvs
+            F_mag = float(F_mag[0])
+        done = self._run(float(dt), k, forces, qs, targets, velocities, kin, bool(speed), eq,
+                         F_mag)
+        if not kin:
+            self.log_force[:done] = forces[:done]
+        return done
+
+    def _grow(self, k: int) -> None:
+        if k > self._cap:
+            self._cap = cap = max(k, 2 * self._cap, 64)
+            self._log = (np.zeros((cap, 3)), np.zeros((cap, 3)), np.zeros(cap))
+        self.log_force, self.log_contact, self.log_speed = self._log
+
+    def _run(self, dt, k, Fs, qs, tgts, tvs, kin, want_speed, eq, F_mag) -> int:
+        """k steps of the drive rows (Fs, qs, tgts, tvs); returns the steps done."""
+        m = self.model
+        heat = m.heat
+        st = m.state
+        c = self._c
+        multi = Fs.shape[0] > 1
+        per_step_q = not self._batch_source or (not multi and self._source_per_step())
+        f_log, p_log, s_log = self._log
+        eq_every, eq_f, eq_v = eq if eq is not None else (0, 0.0, 0.0)
         if heat.theta is not self._theta:
             self._theta[:] = heat.theta
-        done_total = 0
+        self.reached = False
         out = self._out
-        while done_total < n_steps:
+        par = self.parallel
+        if par and get_num_threads() != self._threads:
+            set_num_threads(self._threads)
+        chunks = self._chunks_for(self._threads if par else 1) if self.backend == "numba" \
+            else None
+        done_total = 0
+        while done_total < k:
             P, V = st.P, st.V
             op = heat.operator
             if P is not self._P_seen or out[1] == kernel.REFRESH or op.P_ref is not self._ref_seen:
@@ -262,46 +398,59 @@ class FusedStepper:
             if op is not self._limits_op:
                 self._limits = kernel.limits_group(op.P_ref, op.refresh_distance2, self.Lmin2)
                 self._limits_op = op
-            q = m.closure.source(F, F_mag, P, V)
+            j = done_total if multi else 0
+            if per_step_q or not multi:  # the source of this call's force (as model.step)
+                F = Fs[j]
+                Fm = float(F_mag[j]) if multi else float(F_mag)
+                qs[j] = m.closure.source(F, Fm, P, V)
             heat_g, n_sub = self._heat(dt, op)
             if self.mode == 3 and self._u_version != op.version:
                 self._unit_response(P, op.version)
-            Vc_old = V[c].copy() if kin else None
-            k = min(per_call, n_steps - done_total)
+            n = 1 if per_step_q else k - done_total
+            drive = (c, Fs, qs, tgts, tvs, kin, dt, op.areas[c], self._mass_c, self._gamma_c,
+                     j)
+            log = (f_log, p_log, s_log, want_speed, eq_every, st.n_steps, eq_f, eq_v)
             state = (P, V, self._g, st.R, st.v2)
-            contact = (c, F, kin, tgt, tv, dt, q, q * op.areas[c])  # see kernel's docstring
             if self.backend == "numba":
-                kernel.whole_steps(k, heat_g, self._edges, self._nodes, self._tether, state,
-                                   contact, self._region, self._limits, out)
+                kernel.whole_steps(n, heat_g, chunks, self._nodes, self._tether, state, drive,
+                                   self._region[0], self._limits, log, self._red, out, par)
             else:
-                kernel.whole_steps_numpy(k, heat_g, self._edges, self._nodes, self._tether,
-                                         state, contact, self._region, self._limits, out,
+                kernel.whole_steps_numpy(n, heat_g, self._edges, self._nodes, self._tether,
+                                         state, drive, self._region, self._limits, log, out,
                                          self._incidence)
             done = int(out[0])
+            self._record(done, dt, n_sub, kin, Fs, j, multi)
             done_total += done
-            self._record(done, dt, n_sub, kin, Vc_old, F)
             if out[1] == kernel.UNSTABLE:
                 m.guard.check_motion(st.n_steps, V, dt, st.v2, None)
                 raise StabilityError(f"speed guard tripped at step {st.n_steps} "
                                      f"(docs/MODEL.md §5)", step=st.n_steps, node=int(out[2]))
-        return st.reaction.copy()
+            if out[3]:
+                self.reached = True
+                break
+        return done_total
 
-    def _record(self, done, dt, n_sub, kin, Vc_old, F) -> None:
+    def _source_per_step(self) -> bool:
+        """A state-dependent source (self-consistent S) is re-evaluated every step."""
+        return not self.model.source.state_free
+
+    def _record(self, done, dt, n_sub, kin, Fs, j, multi) -> None:
         """Write the kernel's results into the model state and the heat solve's stats."""
         m = self.model
         st = m.state
-        st.time += done * dt
+        t = st.time
+        for _ in range(done):  # one addition per step, as a loop of single steps
+            t += dt
+        st.time = t
         st.n_steps += done
         st.T = self._T
         st.g = self._g
         st.imax = int(self._out[2])
+        last = (j + done - 1) if multi else 0
         if kin:
-            c = m.contact
-            V = st.V
-            st.reaction = (m.masses[c] * (V[c] - Vc_old) / dt + m.damping[c] * V[c]
-                           + self._g[c])
+            st.reaction = self._log[0][last].copy()
         else:
-            st.reaction = F
+            st.reaction = Fs[last].copy()
         heat = m.heat
         heat.record_steps(done, n_sub)
         heat.set_theta(self._theta)
