@@ -76,21 +76,23 @@ def _values(seg, taus: np.ndarray) -> np.ndarray:
 
 
 def simulate(model, protocol, output_times=None, record_every: int = 1,
-             on_instability: str = "raise") -> Trajectory:
+             on_instability: str = "raise", batched: bool = True) -> Trajectory:
     """Run `protocol` on `model` from rest and return its Trajectory (see
-    ``HeatAnalogyModel.simulate`` for the arguments)."""
+    ``HeatAnalogyModel.simulate`` for the arguments). batched: run the fused kernel in batches
+    when the model's stepper offers it (False: the step-by-step loop, the reference of the
+    batched path; the trajectories are the same)."""
     if on_instability not in ("raise", "return"):
         raise ParameterError(f"on_instability: allowed values ['raise', 'return']; "
                              f"got {on_instability!r}")
     if not (isinstance(record_every, (int, np.integer)) and record_every >= 1):
         raise ParameterError(f"record_every: allowed range integer >= 1; got {record_every!r}")
-    return _Run(model, protocol, output_times, int(record_every)).run(on_instability)
+    return _Run(model, protocol, output_times, int(record_every), batched).run(on_instability)
 
 
 class _Run:
     """One simulate call: the loop state (time, samples, drift, snapshots)."""
 
-    def __init__(self, model, protocol, output_times, record_every):
+    def __init__(self, model, protocol, output_times, record_every, batched):
         o = model.options
         model.reset()
         self.model, self.protocol, self.record_every = model, protocol, record_every
@@ -116,7 +118,7 @@ class _Run:
         self.sp_buf = np.zeros(model.n)
         self.t = 0.0
         # the fused stepper runs batches of steps; any other stepper one step at a time
-        self.drive = getattr(model.stepper, "drive", None)
+        self.drive = getattr(model.stepper, "drive", None) if batched else None
 
     # ------------------------------------------------------------------------ bookkeeping
     def snapshots(self):

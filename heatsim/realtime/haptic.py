@@ -10,10 +10,14 @@ model by as many sub-steps as the stability bound (§5) and the speed limit
 The source follows the probe depth: F = K_H (probe - X_c) (the model's displacement-control
 convention), so q_c = F S_H / A_c (Eq. 4, §4 A).
 
-Speed: sub-steps go through `heatsim.realtime.fused.FusedStepper` when the model is covered
-(closures L, A with relaxation / explicit / steady heat), else through ``model.step``. The time
-step is computed once at construction for the deepest expected probe (`max_depth`), so an update
-never pays a stiffness-bound solve. Every update's wall time is recorded (`update_times`).
+Speed: when the model is covered (closures L, A with relaxation / explicit / steady heat) the
+sub-steps of one frame are one call of `heatsim.realtime.fused.FusedStepper.drive`, the probe
+interpolated across them (one target per sub-step, built here with the operations of the
+sub-step loop, so the frame gives the same state as sub-steps one by one); else they go
+through ``model.step``. ``threads`` runs the kernel's parallel phases (same results). The time
+step is computed once at construction for the deepest expected probe (`max_depth`), so an
+update never pays a stiffness-bound solve. Every update's wall and CPU time is recorded
+(`update_times`, `cpu_times`).
 
 Sign: the returned vector is the contact force F_c the probe applies to the tissue (the
 toolkit's "reaction" of displacement control); a device renders ``-F_c`` to the hand.
@@ -45,10 +49,12 @@ class HapticSession:
     dt : sub-step (s); None = the §5 bound of the model for the force K_H * max_depth
     backend : "numba" | "numpy" for the fused kernel; ``fused=False`` uses ``model.step``
     inversion_every : updates between inverted-face checks (§6; one compiled pass), 0 = never
+    threads : threads of the fused kernel (``FusedStepper``; the results do not depend on it)
     """
 
     def __init__(self, model, max_depth: float | None = None, dt: float | None = None,
-                 backend: str = "numba", fused: bool = True, inversion_every: int = 50):
+                 backend: str = "numba", fused: bool = True, inversion_every: int = 50,
+                 threads: int = 1):
         self.model = model
         model.reset()
         c = model.contact
@@ -65,7 +71,7 @@ class HapticSession:
         self.dt = dt
         self.stepper = None
         if fused and not FusedStepper.unsupported(model):
-            self.stepper = FusedStepper(model, backend=backend)
+            self.stepper = FusedStepper(model, backend=backend, threads=threads)
         self.inversion_every = int(inversion_every)
         g = model.guard
         self._faces = None if g.faces is None else np.ascontiguousarray(g.faces, np.int64)
@@ -99,16 +105,15 @@ class HapticSession:
         n_sub = self.substeps_for(p_new, dt_frame)
         h = dt_frame / n_sub
         p_old = self.probe
-        K_H = m.K_H
-        reaction = None
-        for k in range(n_sub):
-            target = p_old + ((k + 1) / n_sub) * (p_new - p_old)
-            if self.stepper is not None:
-                vel = (target - m.state.P[c]) / h
-                reaction = self.stepper.advance(K_H * (target - self.X_c), h, target=target,
-                                                target_velocity=vel)
-            else:
-                reaction = m.step(probe=target, dt=h)
+        if self.stepper is not None:  # the frame's sub-steps in one kernel call
+            targets = p_old + (np.arange(1, n_sub + 1) / n_sub)[:, None] * (p_new - p_old)
+            prev = np.concatenate([m.state.P[c][None], targets[:-1]])
+            self.stepper.drive(h, m.K_H * (targets - self.X_c), targets, (targets - prev) / h)
+            reaction = m.state.reaction.copy()
+        else:
+            reaction = None
+            for k in range(n_sub):
+                reaction = m.step(probe=p_old + ((k + 1) / n_sub) * (p_new - p_old), dt=h)
         self.probe = p_new
         self.n_updates += 1
         if (self.inversion_every and self._faces is not None
