@@ -185,3 +185,68 @@ def test_inverted_face_kernel(sq, backend):
     got = inverted_face(P, f, n0, backend)
     ref = inverted_face(P, f, n0, "numpy")
     assert got == ref >= 0
+
+
+# ------------------------------------------------------------------------ drive (batches)
+def test_drive_equals_single_steps(sq):
+    """A batch with a force per step: the same bits as the steps one call at a time, and the
+    log holds each step's force and contact position."""
+    mesh, sup, c = sq
+    _, a = _pair(mesh, sup, c, closure="A", heat="relaxation",
+                 heat_options=dict(refresh_tol=2e-4))
+    _, b = _pair(mesh, sup, c, closure="A", heat="relaxation",
+                 heat_options=dict(refresh_tol=2e-4))
+    fa, fb = FusedStepper(a), FusedStepper(b)
+    forces = F * np.linspace(0.5, 3.0, 40)[:, None]
+    contact = []
+    for f in forces:
+        fa.advance(f, 2e-3)
+        contact.append(a.P[c].copy())
+    assert fb.drive(2e-3, forces) == 40
+    assert 0 < fb.stats["refreshes"] < fb.stats["calls"] < 20  # batches across re-assemblies
+    for key in ("P", "V", "T", "g", "R", "reaction"):
+        np.testing.assert_array_equal(getattr(b, key), getattr(a, key), err_msg=key)
+    assert b.time == a.time and b.n_steps == a.n_steps == 40
+    np.testing.assert_array_equal(fb.log_contact[:40], np.array(contact))
+    np.testing.assert_array_equal(fb.log_force[:40], forces)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_drive_displacement_control_logs_the_reactions(sq, backend):
+    mesh, sup, c = sq
+    _, a = _pair(mesh, sup, c, closure="L", heat="relaxation")
+    _, b = _pair(mesh, sup, c, closure="L", heat="relaxation")
+    fa, fb = FusedStepper(a, backend=backend), FusedStepper(b, backend=backend)
+    X_c = mesh.points[c]
+    targets = X_c + np.outer(np.arange(1, 26), [0.0, 0.0, -2e-5])
+    vel = np.diff(np.vstack([X_c, targets]), axis=0) / 1e-3
+    reactions = [fa.advance(b.K_H * (p - X_c), 1e-3, target=p, target_velocity=v)
+                 for p, v in zip(targets, vel)]
+    fb.drive(1e-3, b.K_H * (targets - X_c), targets, vel)
+    np.testing.assert_array_equal(fb.log_force[:25], np.array(reactions))
+    np.testing.assert_array_equal(fb.log_contact[:25], targets)
+    np.testing.assert_array_equal(b.P, a.P)
+
+
+def test_drive_stops_at_the_first_equilibrium_check(sq):
+    """The kernel's §4 test every `every` steps stops where the Python test first passes."""
+    from heatsim.dynamics.integrate import equilibrium_reached
+
+    mesh, sup, c = sq
+    _, a = _pair(mesh, sup, c, closure="A", heat="steady")
+    _, b = _pair(mesh, sup, c, closure="A", heat="steady")
+    fa, fb = FusedStepper(a), FusedStepper(b)
+    f_tol, v_tol = 1e-6 * float(np.linalg.norm(F)), 1e-8 * a.L_bar
+    first = None
+    for step in range(1, 3001):
+        fa.advance(F, 2e-3)
+        if step % 10 == 0 and equilibrium_reached(a.R, a.V, 2e-3, a.mech_free,
+                                                  float(np.linalg.norm(F)), a.L_bar):
+            first = step
+            break
+    assert first is not None and first > 100
+    done = fb.drive(2e-3, np.tile(F, (3000, 1)), equilibrium=(10, f_tol, v_tol))
+    assert fb.reached and done == first
+    np.testing.assert_array_equal(b.P, a.P)
+    fb.drive(2e-3, np.tile(F, (5, 1)))
+    assert not fb.reached

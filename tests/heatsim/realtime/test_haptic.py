@@ -79,3 +79,28 @@ def test_bad_inputs_are_named():
         s.summary()
     with pytest.raises(ParameterError, match="max_depth"):
         HapticSession(_model(), max_depth=-1.0)
+
+
+@pytest.mark.parametrize("heat", ["relaxation", "explicit"])
+def test_frame_in_one_call_equals_the_substep_loop(heat):
+    """Frames of several sub-steps (one kernel call each) give the bits of the sub-steps
+    driven one at a time (the probe interpolated linearly across them)."""
+    from heatsim.realtime.fused import FusedStepper
+
+    s = HapticSession(_model(heat), dt=2.7e-4)
+    path = _path(s, n=40)
+    fs = [s.update(p) for p in path]
+    assert s.substeps.min() == 4
+    m = _model(heat)
+    st = FusedStepper(m)
+    c, X_c, prev, ref = m.contact, m.X[m.contact].copy(), m.X[m.contact].copy(), []
+    h = 1e-3 / 4
+    for p in path:
+        for k in range(4):
+            target = prev + ((k + 1) / 4) * (p - prev)
+            r = st.advance(m.K_H * (target - X_c), h, target=target,
+                           target_velocity=(target - m.P[c]) / h)
+        prev = p
+        ref.append(r)
+    np.testing.assert_array_equal(np.array(fs), np.array(ref))
+    np.testing.assert_array_equal(s.model.P, m.P)
