@@ -10,8 +10,11 @@ numba (it is a declared dependency, so only in a broken install) ``jit`` returns
 function unchanged and ``HAVE_NUMBA`` is False: the callers then take their numpy twins.
 
 Note on the cache: numba invalidates a cached kernel when *its own* source file changes, not when
-a kernel it calls in another module does. ``whole_step.py`` calls ``forces.edge_force``: after
-editing ``forces.py`` during development, delete ``heatsim/_compiled/__pycache__``.
+a kernel it calls in another module does (the callee's machine code is part of the caller's
+cache entry). The drivers in ``whole_step.py`` call the phases of ``step_phases.py``: after
+editing ``step_phases.py`` (or ``forces.py``, ``steps.py``) during development, delete the
+``*.nbi`` / ``*.nbc`` files in ``heatsim/_compiled/__pycache__`` (a stale driver may call a
+phase with its old signature and crash).
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ except ImportError:  # pragma: no cover
     prange = range
 
 __all__ = ["HAVE_NUMBA", "MAX_THREADS", "jit", "jit_inline", "jit_parallel", "jit_pair",
-           "prange", "get_num_threads", "set_num_threads"]
+           "jit_variant", "prange", "get_num_threads", "set_num_threads"]
 
 HAVE_NUMBA = njit is not None
 #: threads of numba's pool (NUMBA_NUM_THREADS; default: the logical CPUs); 1 without numba
@@ -52,20 +55,35 @@ def jit_parallel(f):
     return f if njit is None else njit(cache=True, nogil=True, parallel=True)(f)
 
 
-def jit_pair(f):
-    """``(serial, parallel)`` compiled copies of one kernel source: `jit` and `jit_parallel`.
-    The parallel copy is compiled from a renamed copy of ``f`` (``<name>_par``), so that the
-    two have their own entries in numba's on-disk cache."""
-    if njit is None:
-        return f, f
+def _renamed(f, suffix: str, rebind: dict):
+    """A copy of the Python function ``f`` named ``<name>_<suffix>`` (its own entry in numba's
+    on-disk cache), with the globals in ``rebind`` replaced."""
     code = f.__code__
-    name = code.co_name + "_par"
-    code = code.replace(co_name=name, co_qualname=code.co_qualname + "_par")
-    fp = types.FunctionType(code, f.__globals__, name, f.__defaults__, f.__closure__)
+    name = f"{code.co_name}_{suffix}"
+    code = code.replace(co_name=name, co_qualname=f"{code.co_qualname}_{suffix}")
+    glb = dict(f.__globals__, **rebind) if rebind else f.__globals__
+    fp = types.FunctionType(code, glb, name, f.__defaults__, f.__closure__)
     fp.__qualname__ = code.co_qualname
     fp.__module__ = f.__module__
     fp.__doc__ = f.__doc__
-    return jit(f), jit_parallel(fp)
+    return fp
+
+
+def jit_pair(f):
+    """``(serial, parallel)`` compiled copies of one kernel source: `jit` and `jit_parallel`
+    (the parallel one from a copy named ``<name>_par``)."""
+    if njit is None:
+        return f, f
+    return jit(f), jit_parallel(_renamed(f, "par", {}))
+
+
+def jit_variant(f, suffix: str, **rebind):
+    """A `jit` copy of ``f`` named ``<name>_<suffix>`` whose global names in ``rebind`` refer
+    to other objects (e.g. a driver calling the parallel copies of its phases). The globals are
+    read when the copy is made: call it after the module's other definitions."""
+    if njit is None:
+        return _renamed(f, suffix, rebind)
+    return jit(_renamed(f, suffix, rebind))
 
 
 def get_num_threads() -> int:

@@ -1,10 +1,9 @@
 """The fused whole step of the literal loop (docs/MODEL.md §2), compiled and in numpy.
 
-One call of ``whole_steps`` advances ``n_steps`` steps without leaving compiled code, each
-step in three phases over the stepped nodes (all of them, or an active region with its frozen
-ghost ring, see ``heatsim.realtime.active_region``), the phases of
-``heatsim._compiled.step_phases`` (serial, or parallel over fixed node blocks with the same
-bits):
+One call of ``whole_steps`` (serial phases) or ``whole_steps_par`` (the parallel copies of the
+phases, same bits) advances ``n_steps`` steps without leaving compiled code, each step in three
+phases over the stepped nodes (all of them, or an active region with its frozen ghost ring, see
+``heatsim.realtime.active_region``), the phases of ``heatsim._compiled.step_phases``:
 
 1. heat (Eq. 9-12) on ``theta = T - T0`` (supports hold 0: their gain is 0): Jacobi
    ``x += omega/K_ii (b - K x)``, Gauss-Seidel / SOR in place in node order (serial), explicit
@@ -67,7 +66,7 @@ import math
 import numpy as np
 import scipy.sparse as sp
 
-from heatsim._compiled._jit import HAVE_NUMBA, jit
+from heatsim._compiled._jit import HAVE_NUMBA, jit, jit_variant
 from heatsim._compiled.step_phases import (
     BLOCK,
     RED_COLUMNS,
@@ -84,6 +83,7 @@ from heatsim._compiled.step_phases import (
 from heatsim._compiled.steps import forward_euler_step, symplectic_euler_step
 
 __all__ = ["HAVE_NUMBA", "HEAT_MODES", "OK", "UNSTABLE", "REFRESH", "whole_steps",
+           "whole_steps_par",
            "whole_steps_numpy", "heat_group", "edge_chunks", "edges_group", "limits_group",
            "reduction_rows", "BLOCK"]
 
@@ -110,12 +110,10 @@ def _gauss_seidel(Kp, Ki, Kd, diag_slot, hg, theta, sweeps, omega, nn, nodes, fu
             theta[i] = (1.0 - omega) * theta[i] + omega * acc / Kd[diag_slot[i]]
 
 
-@jit
-def whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, limits, log, red,
-                out, par):  # pragma: no cover - compiled
-    """``n_steps`` steps of the §2 loop in place (groups: module docstring); ``par``: the
-    parallel phases. out = [steps done, flag (OK 0, UNSTABLE 1, REFRESH 2), fastest node,
-    equilibrium reached]."""
+def _whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, limits, log, red,
+                 out):  # pragma: no cover - compiled
+    """``n_steps`` steps of the §2 loop in place (groups: module docstring).
+    out = [steps done, flag (OK 0, UNSTABLE 1, REFRESH 2), fastest node, equilibrium]."""
     (mode, sweeps, omega, n_sub, Kp, Ki, Kd, diag_slot, hg, u, theta, work, T, T0) = heat
     P, V, g, R, v2 = state
     X, _inv_m, _gamma, pinned, _symplectic = nodes_c
@@ -150,10 +148,7 @@ def whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, li
             for _w in range(n_it):
                 src = work if in_work else theta
                 dst = theta if in_work else work
-                if par:
-                    sweep_p(Kp, Ki, Kd, hg, src, dst, nn, nodes, full, c, Qc, mode == 0)
-                else:
-                    sweep_s(Kp, Ki, Kd, hg, src, dst, nn, nodes, full, c, Qc, mode == 0)
+                _SWEEP(Kp, Ki, Kd, hg, src, dst, nn, nodes, full, c, Qc, mode == 0)
                 in_work = not in_work
             fld = work if in_work else theta
         elif mode == 1:
@@ -163,14 +158,9 @@ def whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, li
             fld = u
             sc = qc
         # 2. thermal force; 3. tether and update
-        if par:
-            force_p(P, fld, sc, T0, chunks, g, nodes, full)
-            update_p(P, V, g, nodes_c, tether, c, F, kin, tgts[j], tvs[j], dt, P_ref, nn,
-                     nodes, full, want_speed, red)
-        else:
-            force_s(P, fld, sc, T0, chunks, g, nodes, full)
-            update_s(P, V, g, nodes_c, tether, c, F, kin, tgts[j], tvs[j], dt, P_ref, nn,
-                     nodes, full, want_speed, red)
+        _FORCE(P, fld, sc, T0, chunks, g, nodes, full)
+        _UPDATE(P, V, g, nodes_c, tether, c, F, kin, tgts[j], tvs[j], dt, P_ref, nn, nodes,
+                full, want_speed, red)
         vmax = -1.0
         imax = 0
         dmax = 0.0
@@ -209,16 +199,19 @@ def whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, li
     if done > 0:
         mode_field = 2 if steady else (1 if in_work else 0)
         F = Fs[off + done - 1 if multi else 0]
-        if par:
-            finish_p(P, V, g, R, v2, pinned, c, F, kin, fld, sc, mode_field, theta, T, T0, nn,
-                     nodes, full)
-        else:
-            finish_s(P, V, g, R, v2, pinned, c, F, kin, fld, sc, mode_field, theta, T, T0, nn,
-                     nodes, full)
+        _FINISH(P, V, g, R, v2, pinned, c, F, kin, fld, sc, mode_field, theta, T, T0, nn, nodes,
+                full)
     out[0] = done
     out[1] = flag
     out[2] = imax
     out[3] = eq
+
+
+# the driver's phases: the serial copies, and a second driver on the parallel ones
+_SWEEP, _FORCE, _UPDATE, _FINISH = sweep_s, force_s, update_s, finish_s
+whole_steps = jit(_whole_steps)
+whole_steps_par = jit_variant(_whole_steps, "par", _SWEEP=sweep_p, _FORCE=force_p,
+                              _UPDATE=update_p, _FINISH=finish_p)
 
 
 def whole_steps_numpy(n_steps, heat, edges, nodes_c, tether, state, drive, region, limits,

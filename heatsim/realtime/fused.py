@@ -412,8 +412,9 @@ class FusedStepper:
             log = (f_log, p_log, s_log, want_speed, eq_every, st.n_steps, eq_f, eq_v)
             state = (P, V, self._g, st.R, st.v2)
             if self.backend == "numba":
-                kernel.whole_steps(n, heat_g, chunks, self._nodes, self._tether, state, drive,
-                                   self._region[0], self._limits, log, self._red, out, par)
+                steps = kernel.whole_steps_par if par else kernel.whole_steps
+                steps(n, heat_g, chunks, self._nodes, self._tether, state, drive, self._region[0],
+                      self._limits, log, self._red, out)
             else:
                 kernel.whole_steps_numpy(n, heat_g, self._edges, self._nodes, self._tether,
                                          state, drive, self._region, self._limits, log, out,
