@@ -197,7 +197,8 @@ def _cmd_figures(args) -> int:
     return 0
 
 
-BENCH_SUITES = ("model", "fem", "scaling", "dense_gauss", "haptic", "active_region")
+BENCH_SUITES = ("model", "fem", "scaling", "dense_gauss", "haptic", "active_region",
+                "simulate")
 
 
 def _cmd_bench(args) -> int:
@@ -209,10 +210,12 @@ def _cmd_bench(args) -> int:
     from experiments.studies.bench import run_bench
     from experiments.studies.bench_haptic import run_active_region_bench, run_haptic_bench
     from experiments.studies.bench_scaling import run_dense_gauss_bench, run_scaling_bench
+    from experiments.studies.bench_simulate import run_simulate_bench
     from reference_fem.bench import run_fem_bench
 
     realtime = {"scaling": run_scaling_bench, "dense_gauss": run_dense_gauss_bench,
-                "haptic": run_haptic_bench, "active_region": run_active_region_bench}
+                "haptic": run_haptic_bench, "active_region": run_active_region_bench,
+                "simulate": run_simulate_bench}
 
     suites = args.suite or list(BENCH_SUITES)
     out = _out_dir(args, "bench")

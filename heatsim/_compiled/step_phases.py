@@ -20,8 +20,8 @@ bits on 1, 2 or more threads and in the serial copy (tests/heatsim/realtime/test
 * ``update``: the tether ``kappa (P - X)`` of closure A (§4 A), Eq. 22 (or symplectic Euler)
   with the supports pinned and the displacement-controlled contact placed at its target;
   per block: max |V|^2 and its first node, max |P - P_ref|^2 (geometry refresh test, §5),
-  max |F - g|^2 on the free nodes (equilibrium test, §4), a NaN flag and the sum of |V|
-  (drift detector, §4 L).
+  max |F - g|^2 on the free nodes (equilibrium test, §4), a NaN flag, the sum of |V|
+  (drift detector, §4 L) and, at a guard step, the sum of m |V|^2 (kinetic-energy guard, §5).
 * ``finish``: once per call: ``R = F - g`` (0 at a kinematic contact), ``v2 = |V|^2``, the heat
   field into ``theta`` and ``T = T0 + theta``.
 
@@ -44,7 +44,8 @@ __all__ = ["BLOCK", "RED_COLUMNS", "sweep_s", "sweep_p", "force_s", "force_p", "
 #: nodes per block of the node passes (fixed: reductions are combined in block order)
 BLOCK = 2048
 #: columns of the per-block reduction rows
-RED_COLUMNS = 6  # max |V|^2, its node, max |P - P_ref|^2, NaN seen, max |R|^2, sum |V|
+RED_COLUMNS = 7  # max |V|^2, its node, max |P - P_ref|^2, NaN seen, max |R|^2, sum |V|,
+#                  sum m |V|^2
 
 
 def n_blocks(nn: int) -> int:
@@ -114,7 +115,7 @@ def _force(P, fld, sc, T0, chunks, g, nodes, full):  # pragma: no cover - compil
 
 
 def _update(P, V, g, nodes_c, tether, c, F, kin, target, tv, dt, P_ref, nn, nodes, full,
-            want_speed, red):  # pragma: no cover - compiled
+            want_speed, masses, want_energy, red):  # pragma: no cover - compiled
     X, inv_m, gamma, pinned, symplectic = nodes_c
     on, kappa = tether
     nblk = (nn + BLOCK - 1) // BLOCK
@@ -126,6 +127,7 @@ def _update(P, V, g, nodes_c, tether, c, F, kin, target, tv, dt, P_ref, nn, node
         bad = 0.0
         rmax = 0.0
         sp = 0.0
+        ek = 0.0
         for ii in range(blk * BLOCK, hi):
             i = ii if full else nodes[ii]
             if on:  # closure A: g = g^th + kappa (P - X) (§4 A)
@@ -198,6 +200,8 @@ def _update(P, V, g, nodes_c, tether, c, F, kin, target, tv, dt, P_ref, nn, node
                 imax = i
             if want_speed:
                 sp += math.sqrt(s)
+            if want_energy:
+                ek += masses[i] * s
             e0 = p0 - P_ref[i, 0]
             e1 = p1 - P_ref[i, 1]
             e2 = p2 - P_ref[i, 2]
@@ -210,6 +214,7 @@ def _update(P, V, g, nodes_c, tether, c, F, kin, target, tv, dt, P_ref, nn, node
         red[blk, 3] = bad
         red[blk, 4] = rmax
         red[blk, 5] = sp
+        red[blk, 6] = ek
 
 
 def _finish(P, V, g, R, v2, pinned, c, F, kin, fld, sc, mode_field, theta, T, T0, nn, nodes,

@@ -13,9 +13,10 @@ phases over the stepped nodes (all of them, or an active region with its frozen 
    ``kappa (P - X)`` of closure A (§4 A);
 3. the Eq. 22 / symplectic update with the supports pinned, the displacement-controlled
    contact (when kinematic), the speed guard ``|V| dt <= L_min`` (§5), the geometry refresh
-   test ``max |P - P_ref| > refresh_tol * Lbar`` (§5) and, every ``eq_every`` steps, the
-   equilibrium test of §4 (``max |F - g| <= force_tol |F|`` and ``max |V| dt <= motion_tol
-   Lbar`` on the free nodes).
+   test ``max |P - P_ref| > refresh_tol * Lbar`` (§5), every ``every`` steps the state guards
+   (finite positions, inverted faces, kinetic-energy growth; §5, §6) and every ``eq_every``
+   steps the equilibrium test of §4 (``max |F - g| <= force_tol |F|`` and
+   ``max |V| dt <= motion_tol Lbar`` on the free nodes).
 
 Per step the call writes a small log: the contact force (the reaction
 ``F_c = m_c a_c + gamma_c V_c + g_c`` under displacement control), the contact position and the
@@ -25,8 +26,8 @@ buffer between steps; ``R = F - g``, ``v2 = |V|^2``, ``theta`` and ``T = T0 + th
 written once, at the end of the call.
 
 The call stops early on the speed guard (flag 1), when the heat operator must be
-re-assembled (flag 2) or at equilibrium (``out[3] = 1``);
-``out = [steps done, flag, fastest node, equilibrium]``.
+re-assembled (flag 2), at equilibrium (``out[3] = 1``) or when a state guard check fails
+(``out[4] = 1``); ``out = [steps done, flag, fastest node, equilibrium, guard]``.
 
 Argument groups (plain tuples, typed by the builders below; the caller is
 ``heatsim.realtime.fused.FusedStepper``):
@@ -53,6 +54,13 @@ Argument groups (plain tuples, typed by the builders below; the caller is
   outputs ``(m, 3)``, ``(m, 3)``, ``(m,)`` at the rows of ``drive``; the equilibrium test
   every ``eq_every`` steps of the global count (``eq_step0`` steps before the call; 0 = off)
   with ``eq_force = force_tol |F|`` (N) and ``eq_motion = motion_tol Lbar`` (m);
+* ``guard = (every, faces, n0, use_faces, masses, growth, floor, energy_prev)``: every
+  ``every`` steps of the global count (0 = off) the state guards of
+  ``heatsim.dynamics.guards.StabilityGuard.check_state``: finite positions, no inverted face
+  (faces ``(m, 3)`` int64 and their rest normals n0), and the kinetic energy
+  ``1/2 sum m |V|^2`` (masses ``(n,)``, kg) not above ``growth`` times the last check's
+  ``energy_prev[0]`` (J; updated in place, <= 0: none) while above ``floor`` (J). A failed
+  check stops the call after that step (``out[4] = 1``) and the caller's guard decides;
 * ``red``: ``(n_blocks, RED_COLUMNS)`` scratch of the per-block reductions.
 
 ``whole_steps_numpy`` is the vectorised twin (same groups plus the edges and the incidence
@@ -67,6 +75,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from heatsim._compiled._jit import HAVE_NUMBA, jit, jit_variant
+from heatsim._compiled.guards import first_inverted_face as _first_inverted_face
+from heatsim._compiled.guards import first_inverted_face_numpy
 from heatsim._compiled.step_phases import (
     BLOCK,
     RED_COLUMNS,
@@ -110,10 +120,11 @@ def _gauss_seidel(Kp, Ki, Kd, diag_slot, hg, theta, sweeps, omega, nn, nodes, fu
             theta[i] = (1.0 - omega) * theta[i] + omega * acc / Kd[diag_slot[i]]
 
 
-def _whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, limits, log, red,
-                 out):  # pragma: no cover - compiled
+def _whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, limits, log,
+                 guard, red, out):  # pragma: no cover - compiled
     """``n_steps`` steps of the §2 loop in place (groups: module docstring).
-    out = [steps done, flag (OK 0, UNSTABLE 1, REFRESH 2), fastest node, equilibrium]."""
+    out = [steps done, flag (OK 0, UNSTABLE 1, REFRESH 2), fastest node, equilibrium,
+    guard check failed]."""
     (mode, sweeps, omega, n_sub, Kp, Ki, Kd, diag_slot, hg, u, theta, work, T, T0) = heat
     P, V, g, R, v2 = state
     X, _inv_m, _gamma, pinned, _symplectic = nodes_c
@@ -121,6 +132,7 @@ def _whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, l
     nodes = region
     P_ref, tol2, Lmin2 = limits
     f_log, p_log, s_log, want_speed, eq_every, eq_step0, eq_f, eq_v = log
+    g_every, faces, n0, use_faces, masses, growth, floor, ek_prev = guard
     nn = nodes.shape[0]
     # every node (nodes sorted: then nodes[i] = i): skip the indirection
     full = nn == P.shape[0]
@@ -131,11 +143,13 @@ def _whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, l
     flag = 0
     imax = 0
     eq = 0
+    trip = 0
     sc = 1.0
     fld = theta
     steady = mode == 3
     for s in range(n_steps):
         j = off + s if multi else 0
+        check = g_every > 0 and (eq_step0 + s + 1) % g_every == 0
         qc = qs[j]
         Qc = qc * area_c
         F = Fs[j]
@@ -160,13 +174,14 @@ def _whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, l
         # 2. thermal force; 3. tether and update
         _FORCE(P, fld, sc, T0, chunks, g, nodes, full)
         _UPDATE(P, V, g, nodes_c, tether, c, F, kin, tgts[j], tvs[j], dt, P_ref, nn, nodes,
-                full, want_speed, red)
+                full, want_speed, masses, check, red)
         vmax = -1.0
         imax = 0
         dmax = 0.0
         bad = False
         rmax = 0.0
         spd = 0.0
+        ek = 0.0
         for b in range(nblk):  # block order: the same bits on any number of threads
             if red[b, 0] > vmax:
                 vmax = red[b, 0]
@@ -175,6 +190,7 @@ def _whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, l
             bad = bad or red[b, 3] != 0.0
             rmax = max(rmax, red[b, 4])
             spd += red[b, 5]
+            ek += red[b, 6]
         # the step's log: contact force (reaction under displacement control), position, speed
         if kin:
             f_log[j, 0] = mass_c * (V[c, 0] - vo0) / dt + gamma_c * V[c, 0] + g[c, 0]
@@ -187,6 +203,23 @@ def _whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, l
         done += 1
         if bad or vmax * dt * dt > Lmin2:
             flag = 1
+            break
+        if check:  # the state guards of §5, §6 (StabilityGuard.check_state decides on a trip)
+            finite = True
+            for ii in range(nn):
+                i = ii if full else nodes[ii]
+                if not (math.isfinite(P[i, 0]) and math.isfinite(P[i, 1])
+                        and math.isfinite(P[i, 2])):
+                    finite = False
+                    break
+            ek *= 0.5
+            prev = ek_prev[0]
+            if (not finite or (use_faces and _first_inverted_face(P, faces, n0) >= 0)
+                    or (prev > 0.0 and ek > floor and ek > growth * prev)):
+                trip = 1
+            else:
+                ek_prev[0] = ek
+        if trip == 1:
             break
         if eq_every > 0 and (eq_step0 + done) % eq_every == 0:
             vm = math.sqrt(vmax) if vmax > 0.0 else 0.0
@@ -205,6 +238,7 @@ def _whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, l
     out[1] = flag
     out[2] = imax
     out[3] = eq
+    out[4] = trip
 
 
 # the driver's phases: the serial copies, and a second driver on the parallel ones
@@ -215,7 +249,7 @@ whole_steps_par = jit_variant(_whole_steps, "par", _SWEEP=sweep_p, _FORCE=force_
 
 
 def whole_steps_numpy(n_steps, heat, edges, nodes_c, tether, state, drive, region, limits,
-                      log, out, incidence):
+                      log, guard, out, incidence):
     """Numpy twin of :func:`whole_steps` (vectorised over all nodes and edges; the region acts
     through the zero gains and the pinned mask). ``edges = (i, j, k_edge, k_node, literal)``
     (``edges_group``); incidence: ``(n, n_e)`` CSR of ones."""
@@ -227,12 +261,13 @@ def whole_steps_numpy(n_steps, heat, edges, nodes_c, tether, state, drive, regio
     c, Fs, qs, tgts, tvs, kin, dt, area_c, mass_c, gamma_c, off = drive
     P_ref, tol2, Lmin2 = limits
     f_log, p_log, s_log, want_speed, eq_every, eq_step0, eq_f, eq_v = log
+    g_every, faces, n0, use_faces, masses, growth, floor, ek_prev = guard
     n = theta.size
     K = sp.csr_matrix((Kd, Ki, Kp), shape=(n, n))
     free = hg != 0.0
     multi = Fs.shape[0] > 1
     b = np.zeros_like(theta)
-    done, flag, imax, eq = 0, 0, 0, 0
+    done, flag, imax, eq, trip = 0, 0, 0, 0, 0
     acc = np.empty_like(V)
     update = symplectic_euler_step if symplectic else forward_euler_step
     for _s in range(n_steps):
@@ -294,6 +329,15 @@ def whole_steps_numpy(n_steps, heat, edges, nodes_c, tether, state, drive, regio
         if v2[imax] * dt * dt > Lmin2:
             flag = 1
             break
+        if g_every > 0 and (eq_step0 + done) % g_every == 0:
+            ek = 0.5 * float(np.dot(masses, v2))
+            prev = float(ek_prev[0])
+            if (not np.isfinite(P.sum())
+                    or (use_faces and first_inverted_face_numpy(P, faces, n0) >= 0)
+                    or (prev > 0.0 and ek > floor and ek > growth * prev)):
+                trip = 1
+                break
+            ek_prev[0] = ek
         if eq_every > 0 and (eq_step0 + done) % eq_every == 0:
             mf = ~pinned
             r2 = np.einsum("ij,ij->i", R[mf], R[mf])
@@ -306,7 +350,7 @@ def whole_steps_numpy(n_steps, heat, edges, nodes_c, tether, state, drive, regio
             flag = 2
         if eq or flag:
             break
-    out[0], out[1], out[2], out[3] = done, flag, imax, eq
+    out[0], out[1], out[2], out[3], out[4] = done, flag, imax, eq, trip
 
 
 # ------------------------------------------------------------------------------ groups

@@ -40,6 +40,21 @@ class StabilityGuard:
     def reset(self):
         self._Ek_prev = None
 
+    @property
+    def energy_prev(self):
+        """Kinetic energy at the last state check (J), None before the first: the reference of
+        the growth test. Settable, for a stepper that runs the checks itself (the fused
+        kernel's batches, ``heatsim.model.simulate``)."""
+        return self._Ek_prev
+
+    @energy_prev.setter
+    def energy_prev(self, value):
+        self._Ek_prev = None if value is None else float(value)
+
+    def energy_floor(self, dt) -> float:
+        """The growth test's floor 1/2 sum m (1e-3 L_min/dt)^2 (J) for the step dt (s)."""
+        return 0.5 * float(self.masses.sum()) * (1e-3 * self.L_min / dt) ** 2
+
     def _normals(self, P):
         return face_normals(P, self.faces)
 
@@ -88,8 +103,7 @@ class StabilityGuard:
         Ek = 0.5 * float(np.dot(self.masses, v2))
         prev = self._Ek_prev
         self._Ek_prev = Ek
-        floor = 0.0 if dt is None else 0.5 * float(self.masses.sum()) * (1e-3 * self.L_min
-                                                                           / dt) ** 2
+        floor = 0.0 if dt is None else self.energy_floor(dt)
         if prev is not None and prev > 0 and Ek > floor and Ek > self.energy_growth * prev:
             node = int(np.argmax(self.masses * v2))
             raise StabilityError(

@@ -8,12 +8,13 @@ tolerances); closure drift over hold phases is detected (§3 F3, §4 L) and repo
 ``drifting`` with a DriftWarning.
 
 Batched path. When the model's stepper is the fused kernel (``FusedStepper.drive``), the loop
-runs the kernel for a batch of steps between the points where it must look: a guard check
-(every ``guard_every`` steps), a time-step recheck (every ``recheck_every``), an output time,
-the end of a segment (its last, shorter step is a batch of its own) and ``max_steps``. Inside
-a batch the kernel takes each step's force (or contact target) from arrays built here with the
-operations of the step-by-step loop, runs the speed guard and the equilibrium test (every
-``equilibrium_every`` steps of a hold) itself, and logs per step the contact force, the
+runs the kernel for a batch of steps between the points where it must look: a time-step
+recheck (every ``recheck_every`` steps), an output time, the end of a segment (its last,
+shorter step is a batch of its own) and ``max_steps``. Inside a batch the kernel takes each
+step's force (or contact target) from arrays built here with the operations of the
+step-by-step loop, runs the speed guard, the state guards (every ``guard_every`` steps; on a
+failed check it stops and ``StabilityGuard.check_state`` decides) and the equilibrium test
+(every ``equilibrium_every`` steps of a hold) itself, and logs per step the contact force, the
 contact position and the sum of the speeds, from which the curve samples and the drift
 samples are taken afterwards. The trajectory is the one of the step-by-step loop: same
 states, curves and stopping step (tests/heatsim/model/test_simulate_batched.py).
@@ -186,7 +187,7 @@ class _Run:
         if not dt <= seg.duration - tau:  # the segment's last, shorter step
             h = seg.duration - tau
             return h, np.array([tau, tau + h]), np.array([self.t, self.t + h])
-        k_max = min(MAX_BATCH, o.guard_every - n % o.guard_every, o.max_steps - n)
+        k_max = min(MAX_BATCH, o.max_steps - n)
         if self.auto:
             k_max = min(k_max, o.recheck_every - n % o.recheck_every)
         steps = np.full(k_max + 1, dt)
@@ -227,7 +228,8 @@ class _Run:
                   o.equilibrium_motion_tol * m.L_bar)
         n0 = st.n_steps
         try:
-            done = self.drive(h, forces, targets, vel, speed=hold, equilibrium=eq)
+            done = self.drive(h, forces, targets, vel, speed=hold, equilibrium=eq,
+                              guard_every=o.guard_every)
         except StabilityError:  # the steps before the trip count, as in the step-by-step loop
             before = st.n_steps - n0 - 1
             self._samples(n0, before, vals, ts, hold)
@@ -238,7 +240,7 @@ class _Run:
         # the batch's last step in the order of the step-by-step loop
         self.t = float(ts[done])
         step = st.n_steps
-        if step % o.guard_every == 0:
+        if fs.guard_failed:  # the kernel's state check failed: the guard decides (raises)
             m.guard.check_state(step, st.P, st.v2, h)
         if hold:
             self.drift.add(float(fs.log_speed[done - 1]) / max(self.n_free, 1))

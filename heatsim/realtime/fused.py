@@ -121,7 +121,7 @@ class FusedStepper:
         self._work = np.zeros(n)
         self._T = np.full(n, self.T0)
         self._g = np.zeros((n, 3))
-        self._out = np.zeros(4, dtype=np.int64)
+        self._out = np.zeros(5, dtype=np.int64)
         self._u = np.zeros(n)
         self._u_version = -1
         self._heat_key = None
@@ -137,7 +137,16 @@ class FusedStepper:
         self._one = (np.zeros((1, 3)), np.zeros(1), np.zeros((1, 3)), np.zeros((1, 3)))
         self._cap = 0
         self._grow(1)
-        self.reached = False
+        self.reached = self.guard_failed = False
+        g = m.guard
+        faces = g.faces if g.faces is not None else np.zeros((0, 3), dtype=np.int64)
+        n0 = g.n0 if g.faces is not None else np.zeros((0, 3))
+        self._guard_arrays = (np.ascontiguousarray(faces, dtype=np.int64),
+                              np.ascontiguousarray(n0, dtype=np.float64), g.faces is not None,
+                              np.ascontiguousarray(g.masses, dtype=np.float64),
+                              float(g.energy_growth))
+        self._ek = np.full(1, -1.0)
+        self._no_guard = (0, *self._guard_arrays, 0.0, self._ek)
         self.stats = dict(calls=0, steps=0, refreshes=0, unit_solves=0)
         self._P_seen = self._ref_seen = None
         self._incidence = m.mesh.incidence if self.backend == "numpy" else None
@@ -303,11 +312,11 @@ class FusedStepper:
             tvs[0] = np.asarray(target_velocity, dtype=float).reshape(3)
         F = Fs[0]
         self._run(float(dt), int(n_steps), Fs, qs, tgts, tvs, kin, False, None,
-                  math.sqrt(float(F @ F)))
+                  math.sqrt(float(F @ F)), self._no_guard)
         return self.model.state.reaction.copy()
 
     def drive(self, dt: float, forces, targets=None, velocities=None, *, speed: bool = False,
-              equilibrium=None) -> int:
+              equilibrium=None, guard_every: int = 0) -> int:
         """Advance ``len(forces)`` steps of dt (s), step s under the contact force
         ``forces[s]`` (N, ``(k, 3)``), or (with ``targets``) with the contact
         displacement-controlled at ``targets[s]`` (m, ``(k, 3)``) with ``velocities[s]``
@@ -319,8 +328,15 @@ class FusedStepper:
             step whose number (the model's step count) is a multiple of ``every`` at which
             ``max |F - g| <= force_tol_abs`` (N) and ``max |V| dt <= motion_tol_abs`` (m) on
             the free nodes (§4; ``heatsim.dynamics.integrate.equilibrium_reached``)
+        guard_every : run the state checks of the model's ``StabilityGuard.check_state``
+            (finite positions, inverted faces, kinetic-energy growth against the guard's
+            ``energy_prev``) after every step whose number is a multiple of it (0 = never);
+            a failed check stops the batch after that step (``guard_failed``) without raising:
+            the caller then calls ``check_state`` (which raises). The guard's ``energy_prev``
+            is kept up to date.
 
-        Returns the steps done (fewer than k only at equilibrium; ``reached`` is then True).
+        Returns the steps done (fewer than k only at equilibrium, ``reached``, or at a failed
+        guard check, ``guard_failed``).
         The per-step log is in ``log_force[:done]`` (the applied force, or the reaction under
         displacement control), ``log_contact[:done]`` (P_c) and ``log_speed[:done]``; it is
         also written for the steps before a StabilityError (speed guard, §5), which is raised
@@ -347,13 +363,23 @@ class FusedStepper:
         if equilibrium is not None:
             every, f_tol, v_tol = equilibrium
             eq = (int(every), float(f_tol), float(v_tol))
+        guard = self._no_guard
+        if guard_every:
+            prev = self.model.guard.energy_prev
+            self._ek[0] = -1.0 if prev is None else prev
+            guard = (int(guard_every), *self._guard_arrays,
+                     self.model.guard.energy_floor(float(dt)), self._ek)
         if k == 1:  # one row would be read as "the same row for every step"
             Fs, q1, tgts, tvs = self._one
             Fs[0], q1[0], tgts[0], tvs[0] = forces[0], qs[0], targets[0], velocities[0]
             forces, qs, targets, velocities = Fs, q1, tgts, tvs
             F_mag = float(F_mag[0])
-        done = self._run(float(dt), k, forces, qs, targets, velocities, kin, bool(speed), eq,
-                         F_mag)
+        try:
+            done = self._run(float(dt), k, forces, qs, targets, velocities, kin, bool(speed),
+                             eq, F_mag, guard)
+        finally:
+            if guard_every:
+                self.model.guard.energy_prev = self._ek[0] if self._ek[0] >= 0.0 else None
         if not kin:
             self.log_force[:done] = forces[:done]
         return done
@@ -364,7 +390,7 @@ class FusedStepper:
             self._log = (np.zeros((cap, 3)), np.zeros((cap, 3)), np.zeros(cap))
         self.log_force, self.log_contact, self.log_speed = self._log
 
-    def _run(self, dt, k, Fs, qs, tgts, tvs, kin, want_speed, eq, F_mag) -> int:
+    def _run(self, dt, k, Fs, qs, tgts, tvs, kin, want_speed, eq, F_mag, guard) -> int:
         """k steps of the drive rows (Fs, qs, tgts, tvs); returns the steps done."""
         m = self.model
         heat = m.heat
@@ -376,7 +402,7 @@ class FusedStepper:
         eq_every, eq_f, eq_v = eq if eq is not None else (0, 0.0, 0.0)
         if heat.theta is not self._theta:
             self._theta[:] = heat.theta
-        self.reached = False
+        self.reached = self.guard_failed = False
         out = self._out
         par = self.parallel
         if par and get_num_threads() != self._threads:
@@ -414,11 +440,11 @@ class FusedStepper:
             if self.backend == "numba":
                 steps = kernel.whole_steps_par if par else kernel.whole_steps
                 steps(n, heat_g, chunks, self._nodes, self._tether, state, drive, self._region[0],
-                      self._limits, log, self._red, out)
+                      self._limits, log, guard, self._red, out)
             else:
                 kernel.whole_steps_numpy(n, heat_g, self._edges, self._nodes, self._tether,
-                                         state, drive, self._region, self._limits, log, out,
-                                         self._incidence)
+                                         state, drive, self._region, self._limits, log, guard,
+                                         out, self._incidence)
             done = int(out[0])
             self._record(done, dt, n_sub, kin, Fs, j, multi)
             done_total += done
@@ -426,8 +452,8 @@ class FusedStepper:
                 m.guard.check_motion(st.n_steps, V, dt, st.v2, None)
                 raise StabilityError(f"speed guard tripped at step {st.n_steps} "
                                      f"(docs/MODEL.md §5)", step=st.n_steps, node=int(out[2]))
-            if out[3]:
-                self.reached = True
+            if out[3] or out[4]:
+                self.reached, self.guard_failed = bool(out[3]), bool(out[4])
                 break
         return done_total
 

@@ -171,7 +171,7 @@ def test_node_phases_one_and_two_threads(sq):
             red = kernel.reduction_rows(n)
             update(P, V, g, (m.X, 1.0 / m.masses, m.damping, ~m.free, False),
                    (True, m.kappa), m.contact, F, False, np.zeros(3), np.zeros(3), 2e-3,
-                   m.X, n, nodes, True, True, red)
+                   m.X, n, nodes, True, True, m.masses, True, red)
             out.append((P, V, g, red))
     finally:
         set_num_threads(old)
