@@ -90,7 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="speed benchmarks", description="Time the model's "
                        "stepping (heat solves x closures x mesh sizes, the paper's dense "
                        "Gaussian elimination), the fused kernel's scaling to 1e6 nodes, the "
-                       "haptic loop, the active region and the FEM solves; one CSV per suite "
+                       "haptic loop, the active region, model.simulate against the fused kernel "
+                       "(simulate) and the FEM solves; one CSV per suite "
                        "under results/bench/.")
     _add_common(p)
     p.add_argument("--suite", action="append", choices=BENCH_SUITES,

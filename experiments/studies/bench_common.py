@@ -96,13 +96,15 @@ def bench_mesh(n_nodes: int) -> SurfaceMesh:
 
 
 def bench_scene(n_nodes: int, closure="A", heat="relaxation", heat_geometry="current",
-                refresh_tol=0.05, **heat_options) -> HeatAnalogyModel:
-    """Model on the bench mesh; heat on the rest geometry when ``heat_geometry="rest"``."""
+                refresh_tol=0.05, model_options: dict | None = None,
+                **heat_options) -> HeatAnalogyModel:
+    """Model on the bench mesh; heat on the rest geometry when ``heat_geometry="rest"``;
+    ``model_options``: further ModelOptions fields (e.g. a fixed ``dt``)."""
     mesh = bench_mesh(n_nodes)
     sup, c = support_bottom(mesh), top_node(mesh)
     params = ModelParameters()
     ho = dict(refresh_tol=refresh_tol, **heat_options)
-    opts = ModelOptions(closure=closure, heat=heat, heat_options=ho)
+    opts = ModelOptions(closure=closure, heat=heat, heat_options=ho, **(model_options or {}))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MeshQualityWarning)
         hs = None

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from experiments.studies.bench_common import bench_scene, machine_info, write_csv_atomic
+from heatsim._compiled._jit import MAX_THREADS
 from heatsim.errors import StabilityError
 from heatsim.realtime.active_region import ActiveRegion
 from heatsim.realtime.fused import FusedStepper
@@ -55,17 +56,20 @@ def run_haptic_bench(quick: bool = False, out_dir: Path | None = None) -> pd.Dat
     # relaxation with clamped weights: with the signed cotangent weights of this net (about
     # 20,000 negative at 40k nodes) Jacobi is not guaranteed to converge and diverges slowly
     # at a node far from the contact (the last row shows it; docs/PERFORMANCE.md)
-    for closure, heat, geom, weights in (("A", "relaxation", "rest", "clamped"),
-                                         ("L", "relaxation", "rest", "clamped"),
-                                         ("A", "relaxation", "current", "clamped"),
-                                         ("A", "steady", "rest", "cotan"),
-                                         ("A", "relaxation", "rest", "cotan")):
+    # the first configuration also on 2 threads (the kernel's parallel phases; same results)
+    for closure, heat, geom, weights, threads in (("A", "relaxation", "rest", "clamped", 1),
+                                                  ("A", "relaxation", "rest", "clamped", 2),
+                                                  ("L", "relaxation", "rest", "clamped", 1),
+                                                  ("A", "relaxation", "current", "clamped", 1),
+                                                  ("A", "steady", "rest", "cotan", 1),
+                                                  ("A", "relaxation", "rest", "cotan", 1)):
+        threads = min(threads, MAX_THREADS)
         model = bench_scene(N, closure, heat, heat_geometry=geom, weights=weights)
-        s = HapticSession(model, max_depth=model.L_min)
+        s = HapticSession(model, max_depth=model.L_min, threads=threads)
         path = synthetic_probe_path(s, n_frames)
         for p in path[:20]:  # warm (compile, caches), then start again from rest
             s.update(p)
-        s = HapticSession(model, max_depth=model.L_min)
+        s = HapticSession(model, max_depth=model.L_min, threads=threads)
         gc_was = gc.isenabled()
         gc.disable()
         c0 = time.thread_time()
@@ -82,7 +86,9 @@ def run_haptic_bench(quick: bool = False, out_dir: Path | None = None) -> pd.Dat
         cpu = time.thread_time() - c0
         summ = s.summary(skip=0)
         rows.append(dict(bench="haptic", n_nodes=model.n, closure=closure, heat=heat,
-                         heat_geometry=geom, weights=weights, frames=len(F), dt_substep_s=s.dt,
+                         heat_geometry=geom, weights=weights, threads=threads,
+                         parallel=bool(s.stepper.parallel) if s.stepper else False,
+                         frames=len(F), dt_substep_s=s.dt,
                          substeps_mean=summ["substeps_mean"], median_update_s=summ["median_s"],
                          p99_update_s=summ["p99_s"], worst_update_s=summ["worst_s"],
                          rate_hz_wall=summ["rate_hz"], deadline_misses=summ["deadline_misses"],

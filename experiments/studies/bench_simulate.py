@@ -5,17 +5,25 @@ against the fused kernel it batches (``heatsim bench --suite simulate``; writes
 For each mesh size (about 400, 4,000 and 40,000 nodes: the bench meshes of
 experiments.studies.bench_common), closure x heat solve and thread count (1, 2):
 
-* ``path = "simulate"``: ``model.simulate(StepHold(F, hold))`` with the default options
-  (automatic dt with its rechecks, guards, equilibrium checks, ``record_every = 1``): the
-  loop's wall time per step (``Trajectory.wall_time_per_step``) and its thread CPU time per
-  step (the whole call, setup included);
-* ``path = "fused"``: ``FusedStepper.advance(F, dt, k)`` on a fresh model of the same scene
-  with the same dt and step count, k steps per call (the kernel's own cost).
+* ``path = "simulate"``: ``model.simulate(StepHold(F, k dt))`` with a fixed step
+  ``dt = 1 ms`` (the press scenes' step, ``bench_common.step_dt``) and otherwise the default
+  options (guards every ``guard_every`` steps, equilibrium checks, drift detection,
+  ``record_every = 1``): wall and thread-CPU time of the whole call (reset and setup
+  included) per step, and the loop's own ``Trajectory.wall_time_per_step``
+  (``loop_seconds_per_step``);
+* ``path = "fused"``: ``FusedStepper.advance(F, dt, k)`` on the same model (reset) with the
+  same dt and step count: all k steps in one call (the kernel's own cost).
 
-``ratio_to_fused`` is simulate / fused (wall) on the same row key; the issue's target is
-1.3 or less. ``threads = 2`` sets the fused stepper's threads (the parallel phases run from
-``PARALLEL_MIN_NODES`` nodes on; below, the serial ones, ``parallel = False``). Medians over
-repeats; every row carries the machine and the 1-minute load average when it was measured.
+The two paths alternate within each repeat (a shared machine's load hits both alike).
+``ratio_to_fused`` is simulate / fused (wall, whole call) on the same row key, ``ratio_cpu``
+the same on the calling thread's CPU time; the issue's target is 1.3 or less. ``threads``
+sets the stepper's threads (the parallel phases run from ``PARALLEL_MIN_NODES`` stepped
+nodes on; below, the serial ones, ``parallel = False``). Medians over repeats; every row
+carries the machine and the 1-minute load average when it was measured.
+
+The automatic step (§5) is not used: on the 400-node bench net under this load it is about
+85 ms, at which closure A with relaxation heat trips the speed guard after about 1,300 steps
+(a finding of the model, not of the loop; docs/PERFORMANCE.md).
 """
 
 from __future__ import annotations
@@ -38,8 +46,10 @@ __all__ = ["run_simulate_bench", "SIMULATE_SIZES", "SIMULATE_CASES"]
 SIMULATE_SIZES = (400, 4_000, 40_000)
 #: (closure, heat solve) pairs timed at every size
 SIMULATE_CASES = (("A", "relaxation"), ("A", "steady"), ("L", "relaxation"))
-#: steps of one timed run by mesh size (about 0.1-0.3 s of stepping each)
-_STEPS = {400: 4000, 4_000: 800, 40_000: 150}
+#: the fixed step of both paths (s)
+DT = 1e-3
+#: steps of one timed run by mesh size (about 0.1-0.2 s of stepping each)
+_STEPS = {400: 3000, 4_000: 600, 40_000: 150}
 
 
 def _load(model) -> float:
@@ -47,71 +57,78 @@ def _load(model) -> float:
     return 0.05 * model.K_H * model.L_min
 
 
-def _simulate_run(N, closure, heat, threads, n_steps):
-    """(trajectory, thread CPU seconds of the call) for one simulate run of about n_steps."""
-    model = bench_scene(N, closure, heat)
-    model.stepper.threads = threads
-    F = _load(model)
-    dt = model.time_step_bound(F)[0]
-    prot = StepHold(F, hold=n_steps * dt * 0.999, direction=-model.rest_normals[model.contact])
+def _simulate(model, protocol):
+    """(trajectory, wall s, thread-CPU s) of one ``model.simulate`` call."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DriftWarning)
-        c0 = time.thread_time()
-        tr = model.simulate(prot)
-        cpu = time.thread_time() - c0
-    return tr, cpu, model
+        t0, c0 = time.perf_counter(), time.thread_time()
+        tr = model.simulate(protocol)
+        return tr, time.perf_counter() - t0, time.thread_time() - c0
+
+
+def _fused(model, fs, F, k):
+    """(wall s, thread-CPU s) of k steps of ``fs.advance`` in one call, from rest."""
+    model.reset()
+    t0, c0 = time.perf_counter(), time.thread_time()
+    fs.advance(F, DT, k)
+    return time.perf_counter() - t0, time.thread_time() - c0
 
 
 def run_simulate_bench(quick: bool = False, out_dir: Path | None = None, sizes=None,
                        threads=None, cases=None, repeats: int | None = None) -> pd.DataFrame:
     """Per-step cost of ``model.simulate`` and of the fused kernel (module docstring).
-    quick: 400 and 4,000 nodes, closure A with relaxation heat, 3 repeats. Writes
-    results/bench/simulate.csv (or ``out_dir``/simulate.csv)."""
+    quick: 400 and 4,000 nodes, closure A with relaxation heat, 3 repeats, a quarter of the
+    steps. Writes results/bench/simulate.csv (or ``out_dir``/simulate.csv)."""
     sizes = sizes or (SIMULATE_SIZES[:2] if quick else SIMULATE_SIZES)
     threads = threads or tuple(t for t in (1, 2) if t <= MAX_THREADS)
     cases = cases or (SIMULATE_CASES[:1] if quick else SIMULATE_CASES)
     repeats = repeats or (3 if quick else 5)
     rows = []
     for N in sizes:
-        n_steps = _STEPS.get(N, max(20, int(1.6e6 / N)))
+        n_steps = _STEPS.get(N, max(20, int(6e6 / N)))
         if quick:
             n_steps = max(20, n_steps // 4)
         for closure, heat in cases:
+            model = bench_scene(N, closure, heat, model_options=dict(dt=DT))
+            F_mag = _load(model)
+            d = -model.rest_normals[model.contact]
+            F = F_mag * d
+            prot = StepHold(F_mag, hold=n_steps * DT, direction=d)
             for th in threads:
-                _simulate_run(N, closure, heat, th, 20)  # compile, warm the caches
-                sims = [_simulate_run(N, closure, heat, th, n_steps) for _ in range(repeats)]
-                tr, _, model = sims[0]
-                k = int(tr.n_steps)
-                dt = float(tr.dt)
-                F = -_load(model) * model.rest_normals[model.contact]
-                fused_m = bench_scene(N, closure, heat)
-                fs = FusedStepper(fused_m, threads=th)
-                fs.advance(F, dt, 3)
-                walls, cpus = [], []
+                model.stepper.threads = th
+                fs = FusedStepper(model, threads=th)
+                _simulate(model, StepHold(F_mag, hold=20 * DT, direction=d))  # compile, warm
+                _fused(model, fs, F, 3)
+                sims, fused = [], []
                 for _ in range(repeats):
-                    fused_m.reset()
-                    t0, c0 = time.perf_counter(), time.thread_time()
-                    fs.advance(F, dt, k)
-                    cpus.append(time.thread_time() - c0)
-                    walls.append(time.perf_counter() - t0)
+                    c0 = int(model.stepper.stats["calls"])
+                    sims.append(_simulate(model, prot))
+                    calls = int(model.stepper.stats["calls"]) - c0
+                    k = int(sims[-1][0].n_steps)
+                    fused.append(_fused(model, fs, F, k))
+                tr = sims[-1][0]
+                k = int(tr.n_steps)
                 mach = machine_info()
-                sim_wall = float(np.median([s[0].wall_time_per_step for s in sims]))
-                sim_cpu = float(np.median([s[1] / max(s[0].n_steps, 1) for s in sims]))
-                fused_wall = float(np.median(walls)) / k
-                fused_cpu = float(np.median(cpus)) / k
+                sim_wall = float(np.median([s[1] for s in sims])) / k
+                sim_cpu = float(np.median([s[2] for s in sims])) / k
+                loop = float(np.median([s[0].wall_time_per_step for s in sims]))
+                fused_wall = float(np.median([f[0] for f in fused])) / k
+                fused_cpu = float(np.median([f[1] for f in fused])) / k
                 common = dict(bench="simulate", heat_solve=heat, closure=closure,
-                              n_nodes=model.n, threads=th, parallel=fs.parallel, dt=dt,
+                              n_nodes=model.n, threads=th, parallel=fs.parallel, dt=DT,
                               n_steps=k, repeats=repeats, **mach)
                 rows.append(dict(path="simulate", seconds_per_step=sim_wall,
-                                 cpu_seconds_per_step=sim_cpu,
+                                 cpu_seconds_per_step=sim_cpu, loop_seconds_per_step=loop,
                                  ratio_to_fused=sim_wall / fused_wall,
-                                 kernel_calls=int(model.stepper.stats["calls"]),
-                                 equilibrium=bool(tr.equilibrium), status=tr.status, **common))
+                                 ratio_cpu=sim_cpu / fused_cpu, kernel_calls=calls,
+                                 equilibrium=bool(tr.equilibrium), status=tr.status,
+                                 **common))
                 rows.append(dict(path="fused", seconds_per_step=fused_wall,
-                                 cpu_seconds_per_step=fused_cpu, ratio_to_fused=1.0,
-                                 kernel_calls=int(fs.stats["calls"]), equilibrium=False,
-                                 status="ok", **common))
-                del model, fused_m, fs, sims
+                                 cpu_seconds_per_step=fused_cpu, loop_seconds_per_step=fused_wall,
+                                 ratio_to_fused=1.0, ratio_cpu=1.0, kernel_calls=1,
+                                 equilibrium=False, status="ok", **common))
+                model.stepper.threads = 1
+            del model
     df = pd.DataFrame(rows)
     first = ["path", "heat_solve", "closure", "n_nodes", "threads", "seconds_per_step"]
     df = df[first + [c for c in df.columns if c not in first]]

@@ -141,3 +141,44 @@ def test_guards_trip_at_the_same_step_and_node(scene, name):
     _assert_same(a, ta, b, tb)
     if name == "speed-mid-batch":
         assert errs[0].step % opts.get("guard_every", 16) != 0
+
+
+@pytest.mark.parametrize("name", ["inverted-face", "energy-growth"])
+def test_kernel_state_guards_numba_and_numpy(scene, name):
+    """The state guards inside ``FusedStepper.drive`` (guard_every): the compiled kernel and its
+    numpy twin stop after the same step with ``guard_failed``, on a multiple of guard_every,
+    and the guard then raises what the step-by-step loop raises. Perturbation check: with the
+    kernel's check off (guard_every=0) the batch runs to its end."""
+    opts, protocol, what = TRIPS[name]
+    every = opts.get("guard_every", 16)
+    F = protocol.force * np.asarray(protocol.direction)
+    runs = []
+    for backend in ("numba", "numpy"):
+        m = _model(scene, **opts)
+        fs = FusedStepper(m, backend=backend)
+        dt = opts.get("dt") or m.time_step_bound(protocol.force)[0]
+        done = fs.drive(dt, np.tile(F, (3000, 1)), guard_every=every)
+        assert fs.guard_failed and done < 3000 and m.n_steps % every == 0, backend
+        with pytest.raises(StabilityError, match=what):
+            m.guard.check_state(m.n_steps, m.P, m.state.v2, dt)
+        runs.append((done, m.P.copy()))
+    assert runs[0][0] == runs[1][0]
+    np.testing.assert_allclose(runs[0][1], runs[1][1], rtol=0, atol=1e-12 * np.abs(
+        runs[1][1]).max())
+    m = _model(scene, **opts)
+    fs = FusedStepper(m)
+    assert fs.drive(dt, np.tile(F, (runs[0][0] + 5, 1))) == runs[0][0] + 5
+    assert not fs.guard_failed
+
+
+def test_kernel_energy_reference_is_the_guards(scene):
+    """After a batch with state checks the guard's reference energy is 1/2 sum m |V|^2 of the
+    last checked step (the kernel sums block by block: equal to round-off)."""
+    m = _model(scene, closure="A", heat="relaxation")
+    fs = FusedStepper(m)
+    F = np.array([0.0, 0.0, -0.1])
+    dt = m.time_step_bound(0.1)[0]
+    fs.drive(dt, np.tile(F, (48, 1)), guard_every=16)
+    ek = 0.5 * float(np.dot(m.guard.masses, m.state.v2))
+    assert m.n_steps == 48 and not fs.guard_failed
+    assert m.guard.energy_prev == pytest.approx(ek, rel=1e-12) and ek > 0
