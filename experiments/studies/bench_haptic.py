@@ -44,25 +44,30 @@ def synthetic_probe_path(session: HapticSession, n_frames: int, depth_frac: floa
             + (rad * np.cos(phi))[:, None] * t1[None] + (rad * np.sin(phi))[:, None] * t2[None])
 
 
-def run_haptic_bench(quick: bool = False, out_dir: Path | None = None) -> pd.DataFrame:
+#: (closure, heat, heat geometry, weights, threads) of the haptic rows; the first configuration
+#: also on 2 threads (the kernel's parallel phases; the same results)
+HAPTIC_CONFIGS = (("A", "relaxation", "rest", "clamped", 1),
+                  ("A", "relaxation", "rest", "clamped", 2),
+                  ("L", "relaxation", "rest", "clamped", 1),
+                  ("A", "relaxation", "current", "clamped", 1),
+                  ("A", "steady", "rest", "cotan", 1),
+                  ("A", "relaxation", "rest", "cotan", 1))
+
+
+def run_haptic_bench(quick: bool = False, out_dir: Path | None = None, configs=None,
+                     n_frames: int | None = None) -> pd.DataFrame:
     """The haptic loop on a 40,000-node superquadric (quick: 10,000): probe path at 1 kHz,
     achieved rate and worst update. Heat on the rest geometry (no O(N) re-assembly inside an
     update) and on the current geometry (refresh_tol 0.05); relaxation with clamped weights
     plus one row with the signed ones. Writes results/bench/haptic.csv."""
     N = 10_000 if quick else 40_000
-    n_frames = 300 if quick else 2000
+    n_frames = n_frames or (300 if quick else 2000)
     rows = []
     mach = machine_info()
     # relaxation with clamped weights: with the signed cotangent weights of this net (about
     # 20,000 negative at 40k nodes) Jacobi is not guaranteed to converge and diverges slowly
     # at a node far from the contact (the last row shows it; docs/PERFORMANCE.md)
-    # the first configuration also on 2 threads (the kernel's parallel phases; same results)
-    for closure, heat, geom, weights, threads in (("A", "relaxation", "rest", "clamped", 1),
-                                                  ("A", "relaxation", "rest", "clamped", 2),
-                                                  ("L", "relaxation", "rest", "clamped", 1),
-                                                  ("A", "relaxation", "current", "clamped", 1),
-                                                  ("A", "steady", "rest", "cotan", 1),
-                                                  ("A", "relaxation", "rest", "cotan", 1)):
+    for closure, heat, geom, weights, threads in configs or HAPTIC_CONFIGS:
         threads = min(threads, MAX_THREADS)
         model = bench_scene(N, closure, heat, heat_geometry=geom, weights=weights)
         s = HapticSession(model, max_depth=model.L_min, threads=threads)

@@ -16,7 +16,9 @@ experiments.studies.bench_common), closure x heat solve and thread count (1, 2):
 
 The two paths alternate within each repeat (a shared machine's load hits both alike).
 ``ratio_to_fused`` is simulate / fused (wall, whole call) on the same row key, ``ratio_cpu``
-the same on the calling thread's CPU time; the issue's target is 1.3 or less. ``threads``
+the same on the calling thread's CPU time, ``ratio_best`` on the fastest repeat of each
+(``best_seconds_per_step``: on a loaded machine the least disturbed run); the issue's target
+is 1.3 or less. ``threads``
 sets the stepper's threads (the parallel phases run from ``PARALLEL_MIN_NODES`` stepped
 nodes on; below, the serial ones, ``parallel = False``). Medians over repeats; every row
 carries the machine and the 1-minute load average when it was measured.
@@ -114,18 +116,22 @@ def run_simulate_bench(quick: bool = False, out_dir: Path | None = None, sizes=N
                 loop = float(np.median([s[0].wall_time_per_step for s in sims]))
                 fused_wall = float(np.median([f[0] for f in fused])) / k
                 fused_cpu = float(np.median([f[1] for f in fused])) / k
+                best = float(min(s[1] for s in sims)) / k
+                fused_best = float(min(f[0] for f in fused)) / k
                 common = dict(bench="simulate", heat_solve=heat, closure=closure,
                               n_nodes=model.n, threads=th, parallel=fs.parallel, dt=DT,
                               n_steps=k, repeats=repeats, **mach)
                 rows.append(dict(path="simulate", seconds_per_step=sim_wall,
                                  cpu_seconds_per_step=sim_cpu, loop_seconds_per_step=loop,
                                  ratio_to_fused=sim_wall / fused_wall,
-                                 ratio_cpu=sim_cpu / fused_cpu, kernel_calls=calls,
+                                 ratio_cpu=sim_cpu / fused_cpu, best_seconds_per_step=best,
+                                 ratio_best=best / fused_best, kernel_calls=calls,
                                  equilibrium=bool(tr.equilibrium), status=tr.status,
                                  **common))
                 rows.append(dict(path="fused", seconds_per_step=fused_wall,
                                  cpu_seconds_per_step=fused_cpu, loop_seconds_per_step=fused_wall,
-                                 ratio_to_fused=1.0, ratio_cpu=1.0, kernel_calls=1,
+                                 ratio_to_fused=1.0, ratio_cpu=1.0,
+                                 best_seconds_per_step=fused_best, ratio_best=1.0, kernel_calls=1,
                                  equilibrium=False, status="ok", **common))
                 model.stepper.threads = 1
             del model
