@@ -15,9 +15,9 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from skfem.models.elasticity import lame_parameters, linear_elasticity
 
+from reference_fem.assembler import ElasticityAssembler
 from reference_fem.errors import ParameterError, SolverError
 from reference_fem.loads import boundary_conditions, vector_basis
-from reference_fem.materials import ElasticityAssembler
 from reference_fem.result import FEMResult, readout
 
 __all__ = [
@@ -138,6 +138,7 @@ def solve_linear(
     u, info = solve_constrained(K, bc.f_ext, bc.dofs, bc.values, solver, basis)
     r = readout(solid, basis, bc, u, K @ u, 1.0)
     s = np.linspace(0.0, 1.0, int(n_steps) + 1)
+    info["support_reactions"] = s[:, None, None] * r["support_reactions"][None]
     wall = time.perf_counter() - t0
     return FEMResult(
         force=s * r["force"],
@@ -154,4 +155,6 @@ def solve_linear(
         n_dofs=int(basis.N),
         n_tets=solid.n_tets,
         info=info,
+        solution=s[:, None] * u[None, :],
+        solid=solid,
     )
