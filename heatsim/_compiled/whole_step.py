@@ -65,6 +65,9 @@ Argument groups (plain tuples, typed by the builders below; the caller is
 
 ``whole_steps_numpy`` is the vectorised twin (same groups plus the edges and the incidence
 matrix; same state within 1e-12 relative, tests/heatsim/realtime/test_fused.py).
+
+Length: one driver (the per-step loop over the phases, its guards and log) beside its numpy
+twin and the builders of its argument groups; the twin must sit next to the kernel it matches.
 """
 
 from __future__ import annotations

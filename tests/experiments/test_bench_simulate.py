@@ -12,9 +12,12 @@ def test_simulate_bench_table(tmp_path):
     assert list(df.columns[:6]) == ["path", "heat_solve", "closure", "n_nodes", "threads",
                                     "seconds_per_step"]
     assert list(df["path"]) == ["simulate", "fused"]
-    assert (df["n_nodes"] == 402).all() and (df["threads"] == 1).all()
-    assert (df["seconds_per_step"] > 0).all() and df["n_steps"].nunique() == 1
+    assert (df["n_nodes"] == 402).all()
+    assert (df["threads"] == 1).all()
+    assert (df["seconds_per_step"] > 0).all()
+    assert df["n_steps"].nunique() == 1
     sim = df[df["path"] == "simulate"].iloc[0]
-    assert sim["status"] == "ok" and sim["kernel_calls"] < sim["n_steps"]  # batched
+    assert sim["status"] == "ok"
+    assert sim["kernel_calls"] < sim["n_steps"]  # batched
     written = pd.read_csv(tmp_path / "simulate.csv")
     assert list(written["path"]) == ["simulate", "fused"]

@@ -104,7 +104,8 @@ def test_batched_equals_step_by_step(scene, name):
 def test_the_exits_are_exercised(scene):
     """The cases above reach equilibrium, drift and output times (else they test less)."""
     _, ta, _, _ = _pair(scene, *CASES["A-steady-step-hold-equilibrium"][:2])
-    assert ta.equilibrium and ta.times[-1] == pytest.approx(20.0)
+    assert ta.equilibrium
+    assert ta.times[-1] == pytest.approx(20.0)
     _, tl, _, _ = _pair(scene, *CASES["L-explicit-hold-drift"][:2])
     assert tl.drifting
 
@@ -158,7 +159,9 @@ def test_kernel_state_guards_numba_and_numpy(scene, name):
         fs = FusedStepper(m, backend=backend)
         dt = opts.get("dt") or m.time_step_bound(protocol.force)[0]
         done = fs.drive(dt, np.tile(F, (3000, 1)), guard_every=every)
-        assert fs.guard_failed and done < 3000 and m.n_steps % every == 0, backend
+        assert fs.guard_failed, backend
+        assert done < 3000, backend
+        assert m.n_steps % every == 0, backend
         with pytest.raises(StabilityError, match=what):
             m.guard.check_state(m.n_steps, m.P, m.state.v2, dt)
         runs.append((done, m.P.copy()))
@@ -180,5 +183,7 @@ def test_kernel_energy_reference_is_the_guards(scene):
     dt = m.time_step_bound(0.1)[0]
     fs.drive(dt, np.tile(F, (48, 1)), guard_every=16)
     ek = 0.5 * float(np.dot(m.guard.masses, m.state.v2))
-    assert m.n_steps == 48 and not fs.guard_failed
-    assert m.guard.energy_prev == pytest.approx(ek, rel=1e-12) and ek > 0
+    assert m.n_steps == 48
+    assert not fs.guard_failed
+    assert m.guard.energy_prev == pytest.approx(ek, rel=1e-12)
+    assert ek > 0

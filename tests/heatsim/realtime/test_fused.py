@@ -206,7 +206,8 @@ def test_drive_equals_single_steps(sq):
     assert 0 < fb.stats["refreshes"] < fb.stats["calls"] < 20  # batches across re-assemblies
     for key in ("P", "V", "T", "g", "R", "reaction"):
         np.testing.assert_array_equal(getattr(b, key), getattr(a, key), err_msg=key)
-    assert b.time == a.time and b.n_steps == a.n_steps == 40
+    assert b.time == a.time
+    assert b.n_steps == a.n_steps == 40
     np.testing.assert_array_equal(fb.log_contact[:40], np.array(contact))
     np.testing.assert_array_equal(fb.log_force[:40], forces)
 
@@ -221,7 +222,7 @@ def test_drive_displacement_control_logs_the_reactions(sq, backend):
     targets = X_c + np.outer(np.arange(1, 26), [0.0, 0.0, -2e-5])
     vel = np.diff(np.vstack([X_c, targets]), axis=0) / 1e-3
     reactions = [fa.advance(b.K_H * (p - X_c), 1e-3, target=p, target_velocity=v)
-                 for p, v in zip(targets, vel)]
+                 for p, v in zip(targets, vel, strict=True)]
     fb.drive(1e-3, b.K_H * (targets - X_c), targets, vel)
     np.testing.assert_array_equal(fb.log_force[:25], np.array(reactions))
     np.testing.assert_array_equal(fb.log_contact[:25], targets)
@@ -244,9 +245,11 @@ def test_drive_stops_at_the_first_equilibrium_check(sq):
                                                   float(np.linalg.norm(F)), a.L_bar):
             first = step
             break
-    assert first is not None and first > 100
+    assert first is not None
+    assert first > 100
     done = fb.drive(2e-3, np.tile(F, (3000, 1)), equilibrium=(10, f_tol, v_tol))
-    assert fb.reached and done == first
+    assert fb.reached
+    assert done == first
     np.testing.assert_array_equal(b.P, a.P)
     fb.drive(2e-3, np.tile(F, (5, 1)))
     assert not fb.reached

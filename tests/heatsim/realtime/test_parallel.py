@@ -76,7 +76,7 @@ def test_two_threads_equal_one(sq, small_blocks, opts):
         fs.drive(dt, np.tile(F, (25, 1)) * np.linspace(1.0, 2.0, 25)[:, None], speed=True)
         runs.append((_state(m), fs.log_speed[:25].copy(), fs.stats["refreshes"]))
     assert np.abs(runs[0][0][0] - sq[0].points).max() > 0
-    for a, b in zip(runs[0][0], runs[1][0]):
+    for a, b in zip(runs[0][0], runs[1][0], strict=True):
         np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(runs[0][1], runs[1][1])  # block sums of the speeds
     assert runs[0][2] == runs[1][2]
@@ -98,7 +98,7 @@ def test_two_threads_literal_anisotropy_displacement_control(sq, small_blocks):
         vel = np.diff(np.vstack([X_c, targets]), axis=0) / 1e-3
         fs.drive(1e-3, m.K_H * (targets - X_c), targets, vel)
         runs.append(_state(m) + [fs.log_force[:30].copy(), m.P[c].copy()])
-    for a, b in zip(*runs):
+    for a, b in zip(*runs, strict=True):
         np.testing.assert_array_equal(a, b)
 
 
@@ -113,7 +113,7 @@ def test_two_threads_active_region(sq, small_blocks):
         assert fs.ghost.size > 0
         fs.advance(F, 2e-3, 40)
         runs.append(_state(m))
-    for a, b in zip(*runs):
+    for a, b in zip(*runs, strict=True):
         np.testing.assert_array_equal(a, b)
 
 
@@ -177,7 +177,7 @@ def test_node_phases_one_and_two_threads(sq):
         set_num_threads(old)
     assert len(out[0][3]) > 1  # several blocks
     for other in out[1:]:
-        for a, b in zip(out[0], other):
+        for a, b in zip(out[0], other, strict=True):
             np.testing.assert_array_equal(a, b)
 
 
