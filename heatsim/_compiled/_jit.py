@@ -9,17 +9,21 @@ pool). Without
 numba (it is a declared dependency, so only in a broken install) ``jit`` returns the Python
 function unchanged and ``HAVE_NUMBA`` is False: the callers then take their numpy twins.
 
-Note on the cache: numba invalidates a cached kernel when *its own* source file changes, not when
-a kernel it calls in another module does (the callee's machine code is part of the caller's
-cache entry). The drivers in ``whole_step.py`` call the phases of ``step_phases.py``: after
-editing ``step_phases.py`` (or ``forces.py``, ``steps.py``) during development, delete the
-``*.nbi`` / ``*.nbc`` files in ``heatsim/_compiled/__pycache__`` (a stale driver may call a
-phase with its old signature and crash).
+The on-disk cache is keyed by the sources of this package (`sources_key`): numba invalidates a
+cached kernel when *its own* source file changes, not when a kernel it calls in another module
+does (the callee's machine code is part of the caller's cache entry), so a driver of
+``whole_step.py`` cached before an edit of ``step_phases.py`` would call a phase with its old
+signature. Unless ``NUMBA_CACHE_DIR`` is set, the cache therefore lives in
+``heatsim/_compiled/__pycache__/numba-<key>``, a new folder whenever any source of
+``heatsim/_compiled`` changes (the default numba location when that folder is not writable).
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
 import types
+from pathlib import Path
 
 try:  # numba is a declared dependency; the numpy twins are the reference
     import numba
@@ -28,12 +32,38 @@ except ImportError:  # pragma: no cover
     numba = njit = None
     prange = range
 
-__all__ = ["HAVE_NUMBA", "MAX_THREADS", "jit", "jit_inline", "jit_parallel", "jit_pair",
+__all__ = ["HAVE_NUMBA", "MAX_THREADS", "sources_key", "jit", "jit_inline", "jit_parallel", "jit_pair",
            "jit_variant", "prange", "get_num_threads", "set_num_threads"]
 
 HAVE_NUMBA = njit is not None
 #: threads of numba's pool (NUMBA_NUM_THREADS; default: the logical CPUs); 1 without numba
 MAX_THREADS = int(numba.config.NUMBA_NUM_THREADS) if HAVE_NUMBA else 1
+
+
+def sources_key(folder: Path | None = None) -> str:
+    """16 hex digits of the SHA-256 of every ``*.py`` file of ``folder`` (default: this package),
+    names and bytes in name order: the key of the compiled kernels' on-disk cache."""
+    folder = Path(__file__).parent if folder is None else Path(folder)
+    h = hashlib.sha256()
+    for path in sorted(folder.glob("*.py")):
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+def _keyed_cache_dir() -> Path | None:
+    """``__pycache__/numba-<sources_key>`` beside this file, or None when it cannot be written."""
+    pycache = Path(__file__).parent / "__pycache__"
+    try:
+        pycache.mkdir(exist_ok=True)
+    except OSError:
+        return None
+    return pycache / f"numba-{sources_key()}" if os.access(pycache, os.W_OK) else None
+
+
+if HAVE_NUMBA and not os.environ.get("NUMBA_CACHE_DIR"):
+    _dir = _keyed_cache_dir()
+    if _dir is not None:
+        numba.config.CACHE_DIR = str(_dir)
 
 
 def jit(f):

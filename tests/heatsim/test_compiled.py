@@ -36,3 +36,22 @@ def test_explicit_substeps_twins():
     assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
     assert_allclose(a[:3], theta[:3], rtol=0)
     assert np.abs(a - theta).max() > 1e-3  # the sub-steps moved the free nodes
+
+
+def test_the_kernel_cache_is_keyed_by_every_compiled_source(tmp_path, monkeypatch):
+    """A change to any source of heatsim/_compiled gives a new cache folder (numba alone would
+    keep a driver compiled against a callee's old signature), and the kernels use that folder."""
+    from heatsim._compiled import _jit
+
+    for name, text in (("a.py", "x = 1\n"), ("b.py", "y = 2\n")):
+        (tmp_path / name).write_text(text)
+    before = _jit.sources_key(tmp_path)
+    (tmp_path / "b.py").write_text("y = 3\n")  # the callee changes, the caller does not
+    after = _jit.sources_key(tmp_path)
+    (tmp_path / "c.txt").write_text("not a source")
+    assert before != after and len(after) == 16
+    assert _jit.sources_key(tmp_path) == after
+    if _jit.HAVE_NUMBA and not __import__("os").environ.get("NUMBA_CACHE_DIR"):
+        import numba
+
+        assert numba.config.CACHE_DIR.endswith(f"numba-{_jit.sources_key()}")
