@@ -62,18 +62,27 @@ def _update(h, *items) -> None:
         h.update(b"|")
 
 
+def _load_steps(kind: str, problem) -> int:
+    """The load steps a solve of ``kind`` takes (0 for the linear solves: one step)."""
+    if kind in ("svk", "neo_hookean"):
+        return int(problem.svk_steps)
+    if kind == "corotational":
+        return int(problem.corotational_steps)
+    return 0
+
+
 def problem_key(kind: str, problem) -> str:
     """Content hash of solving ``problem`` (experiments.run.references.FEMProblem) by
-    ``kind`` ("linear" | "svk" | "neo_hookean"): the path's load factors and, for the
-    nonlinear kinds, the load steps and the Newton budget are part of it."""
+    ``kind`` (a kind of experiments.run.references.REFERENCE_KINDS): the path's load factors
+    and, for the hyperelastic kinds, the load steps and the Newton budget are part of it."""
     h = hashlib.sha256()
     s, p, load = problem.solid, problem.patch, problem.load
     columns = np.zeros(0, np.int64) if s.columns is None else np.asarray(s.columns, np.int64)
-    nonlinear = kind != "linear"
+    hyperelastic = kind in ("svk", "neo_hookean")
     _update(h, code_digest(), kind, problem.order,
-            problem.svk_steps if nonlinear else 0,
+            _load_steps(kind, problem),
             tuple(float(x) for x in getattr(problem, "load_factors", ())),
-            int(getattr(problem, "newton_budget", 40)) if nonlinear else 0,
+            int(getattr(problem, "newton_budget", 40)) if hyperelastic else 0,
             np.asarray(s.points, np.float64), np.asarray(s.tets, np.int64),
             np.asarray(s.surface_to_fem, np.int64), s.kind, columns,
             np.asarray(problem.supports, np.int64),

@@ -23,7 +23,8 @@ same problem wait for one solve instead of repeating it; partial paths are cache
 :func:`run_reference` reads a scene's reference at the state of its own ``load.peak``;
 :func:`surface_field` reads a state's displacement on the surface net's nodes;
 :func:`prefactored_solve_time` times one back-substitution with the linear stiffness
-factorised in advance. The scene runs (experiments.run.simulate), the calibration targets,
+factorised in advance. The peers ``"condensed_linear"`` and ``"corotational"`` of
+experiments.run.peers are solved through :func:`solve` too. The scene runs (experiments.run.simulate), the calibration targets,
 the speed-against-error and the large-deformation studies all build their FEM through here.
 """
 
@@ -47,11 +48,13 @@ from experiments.run.build import (
 )
 from experiments.run.context import current
 from experiments.run.metrics import interpolate_on_surface
+from experiments.run.peers import PEER_KINDS, solve_peer
 from experiments.scene.scene import Scene
 from experiments.scene.schema import AUTO
 
-__all__ = ["FEM_KINDS", "NONLINEAR_KINDS", "PUNCH_COMPONENTS", "FEMProblem", "fem_problem",
-           "check_path_keys", "path_factors", "solve", "state_index", "up_to", "surface_field",
+__all__ = ["FEM_KINDS", "NONLINEAR_KINDS", "REFERENCE_KINDS", "PUNCH_COMPONENTS", "FEMProblem",
+           "fem_problem", "check_path_keys", "path_factors", "solve", "state_index", "up_to",
+           "surface_field",
            "solid_quality", "QUALITY_KEYS",
            "run_reference", "prefactored_solve_time"]
 
@@ -63,6 +66,9 @@ FEM_KINDS = ("linear",) + NONLINEAR_KINDS
 PUNCH_COMPONENTS = {"bonded": "full", "frictionless": "direction"}
 #: relative tolerance of matching a load factor to a state of the path
 _FACTOR_RTOL = 1e-9
+#: every kind of :func:`solve`: the FEM references and their peers (experiments.run.peers;
+#: curve models by :func:`experiments.run.peers.reference_name`)
+REFERENCE_KINDS = FEM_KINDS + PEER_KINDS
 
 
 @dataclass(frozen=True)
@@ -77,8 +83,8 @@ class FEMProblem:
     (fractions of the peak, increasing, the last 1; () = ``svk_steps`` equal steps);
     newton_budget : Newton iterations per load step; compare_factor : the load factor of the
     scene's own load.peak (a state of the path); mesh_time : seconds spent building the
-    solid; quality : for a TetGen solid, its tetrahedron quality (:func:`solid_quality`),
-    else an empty dict.
+    solid; corotational_steps : load steps of the co-rotational peer; quality : for a
+    TetGen solid, its tetrahedron quality (:func:`solid_quality`), else an empty dict.
     """
 
     surface: object
@@ -94,6 +100,7 @@ class FEMProblem:
     load_factors: tuple = ()
     newton_budget: int = 40
     compare_factor: float = 1.0
+    corotational_steps: int = 4
     quality: dict = field(default_factory=dict, compare=False)
 
 
@@ -146,7 +153,7 @@ def fem_problem(scene: Scene, mesh, contact: int) -> FEMProblem:
     return FEMProblem(surf, solid, supports, patch, material, load,
                       scene["references.order"], scene["references.svk_steps"], c_fem,
                       mesh_time, factors, scene["references.newton_budget"], compare,
-                      quality)
+                      scene["references.corotational_steps"], quality)
 
 
 def _compare_factor(scene: Scene, factors: tuple, peak: float) -> float:
@@ -244,7 +251,9 @@ def _solve_now(problem: FEMProblem, kind: str):
         return _linear_path(res, path_factors(problem, kind)) if problem.load_factors else res
     if kind in NONLINEAR_KINDS:
         return _nonlinear_path(problem, kind)
-    raise ValueError(f"FEM kind must be one of {FEM_KINDS}, got {kind!r}")
+    if kind in PEER_KINDS:
+        return solve_peer(problem, kind)
+    raise ValueError(f"FEM kind must be one of {REFERENCE_KINDS}, got {kind!r}")
 
 
 @contextlib.contextmanager
@@ -294,7 +303,10 @@ def solve(problem: FEMProblem, kind: str, cache: bool = True, partial: bool = Fa
 def state_index(res, factor: float) -> int | None:
     """The index of the state of ``res`` at load factor ``factor``; None when the path has
     no such state (it stopped before it)."""
-    hit = np.flatnonzero(np.isclose(np.asarray(res.load_factors, float), factor,
+    lf = getattr(res, "load_factors", None)
+    if lf is None:  # a one-state solve (a peer): its end is load factor 1
+        return len(res.force) - 1 if abs(factor - 1.0) <= _FACTOR_RTOL else None
+    hit = np.flatnonzero(np.isclose(np.asarray(lf, float), factor,
                                     rtol=_FACTOR_RTOL, atol=1e-15))
     return int(hit[0]) if hit.size else None
 
@@ -329,7 +341,7 @@ def surface_field(problem: FEMProblem, mesh, res, state: int = -1) -> np.ndarray
 
 
 def run_reference(scene: Scene, kind: str, mesh, contact: int, partial: bool = False):
-    """Solve one FEM reference of ``scene`` (a kind of :data:`FEM_KINDS`) and read it at the
+    """Solve one FEM reference of ``scene`` (a kind of :data:`REFERENCE_KINDS`) and read it at the
     state of the scene's load.peak; (FEMResult cut there, FEM surface, u_ref (n, 3) on the
     nodes of ``mesh`` at that state). A path that stopped before that state raises its
     SolverError, unless ``partial``: then the converged states are returned (with

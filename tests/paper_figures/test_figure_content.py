@@ -243,7 +243,7 @@ def test_draw_all_returns_every_figure_and_index_has_captions(drawn):
 
     tmp_path, figures = drawn
     assert set(figures) == set(CORE_MODULES) | {"large_deformation"} == set(FIGURE_MODULES)
-    assert set(FIGURE_MODULES) == set(MODULES) - {"pareto"}
+    assert set(FIGURE_MODULES) == set(MODULES) - {"pareto", "invalidation"}
     assert figures.missing is None
     index = figure_index(tmp_path)
     assert [name for name, _, _ in index] == ["fig3", "fig4", "fig5", "profiles",
