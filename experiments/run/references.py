@@ -24,8 +24,9 @@ same problem wait for one solve instead of repeating it; partial paths are cache
 :func:`surface_field` reads a state's displacement on the surface net's nodes;
 :func:`prefactored_solve_time` times one back-substitution with the linear stiffness
 factorised in advance. The peers ``"condensed_linear"`` and ``"corotational"`` of
-experiments.run.peers are solved through :func:`solve` too. The scene runs (experiments.run.simulate), the calibration targets,
-the speed-against-error and the large-deformation studies all build their FEM through here.
+experiments.run.peers are solved through :func:`solve` too. The scene runs
+(experiments.run.simulate), the calibration targets, the speed-against-error, invalidation
+and large-deformation studies all build their FEM through here.
 """
 
 from __future__ import annotations
