@@ -3,6 +3,9 @@ behind :data:`experiments.scene.schema.SCHEMA` and docs/SCENES.md).
 
 A scene is a nested TOML table; inside the toolkit it is flattened to dotted keys
 (``model.damping``). :data:`FIELDS` lists every valid key, in the order of docs/SCENES.md.
+
+Length: one table of every scene key (about 120 entries with their help text); split, the
+key order of docs/SCENES.md would be spread over several files.
 """
 
 from __future__ import annotations
