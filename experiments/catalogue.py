@@ -18,8 +18,10 @@ SHIPPED_SCENES = EXPERIMENTS_DIR / "scenes"
 SHIPPED_SWEEPS = EXPERIMENTS_DIR / "sweeps"
 #: the committed regression references of ``heatsim check``
 GOLDEN_DIR = REPO_ROOT / "results" / "golden"
-#: default output folder of ``heatsim figures``
-FIGURES_DIR = REPO_ROOT / "paper_figures" / "out"
+#: default output folder of ``heatsim figures`` and ``heatsim reproduce``: relative to the
+#: current directory, as the default results folder ``results`` is (never the installed
+#: package's folder)
+FIGURES_DIR = Path("paper_figures") / "out"
 
 
 def shipped_scenes() -> list[Path]:

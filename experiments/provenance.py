@@ -2,7 +2,8 @@
 
 :func:`collect_metadata` records the git commit and dirty flag of the code, the versions of the
 packages the results depend on, the Python and platform, the command line, the CPU count and
-load average, and the date; for a sweep also its name, files, hash, axes and run ids. Every
+load average, and the date; for a sweep also its name, its kind (sweep, scene or
+calibration), files, hash, axes and run ids. Every
 results directory of the toolkit (sweeps, studies, benchmarks) gets its metadata from here.
 """
 
@@ -70,7 +71,8 @@ def collect_metadata(sweep=None, command: list[str] | None = None,
         "date": utc_now(),
     }
     if sweep is not None:
-        meta.update({"sweep": sweep.name, "sweep_file": sweep.source, "base_scene": sweep.base,
+        meta.update({"sweep": sweep.name, "kind": sweep.kind, "sweep_file": sweep.source,
+                     "base_scene": sweep.base,
                      "sweep_hash": sweep.hash, "quick": sweep.quick,
                      "axes": sweep.axes, "run_ids": sweep.run_ids})
     meta.update(extra or {})

@@ -1,9 +1,11 @@
 """results/REPORT.md and the figures of ``heatsim reproduce`` (experiments.reproduce).
 
 :func:`write_report` builds results/REPORT.md from the results tables only: one section per
-results directory of plain scene runs (status counts and the main metrics), then each study's
-own section (the speed-against-error study's budgets and summary, the calibrations), written by
-the study from its tables (experiments.studies.kinds). :func:`draw_figures` draws what
+results directory of plain scene runs (sweeps ``results/<sweep>/``, then single scenes
+``results/scenes/<scene>/``, headed ``scenes/<scene>``; status counts and the main metrics; a
+runs.csv that does not read is named, not a crash), then each study's own section (the
+speed-against-error study's budgets and summary, the calibrations), written by the study from
+its tables (experiments.studies.kinds). :func:`draw_figures` draws what
 paper_figures can draw from the results and lists the figures.
 """
 
@@ -18,6 +20,7 @@ import pandas as pd
 
 from experiments.atomic import atomic_write_text
 from experiments.catalogue import FIGURES_DIR
+from experiments.paths import SCENES_DIR, inside
 from experiments.studies.kinds import study_kind
 
 __all__ = ["write_report", "draw_figures", "REPORT_METRICS"]
@@ -56,18 +59,27 @@ def write_report(results_dir: str | os.PathLike = "results", path=None,
                  figures_note: str = "") -> Path:
     """Write ``results_dir/REPORT.md`` (or ``path``) from every ``*/runs.csv`` found."""
     root = Path(results_dir)
-    path = Path(path) if path else root / "REPORT.md"
+    path = Path(path) if path else inside(root, "REPORT.md")
     parts = ["# Results report", "",
              f"Generated {_dt.datetime.now(_dt.timezone.utc).isoformat(timespec='seconds')} "
              f"from `{root}` by `experiments.report.write_report`.", ""]
     if figures_note:
         parts += [figures_note, ""]
     studies = []
-    for runs_csv in sorted(root.glob("*/runs.csv")):
-        name = runs_csv.parent.name
+    tables = sorted(root.glob("*/runs.csv")) + sorted(root.glob(f"{SCENES_DIR}/*/runs.csv"))
+    for runs_csv in tables:
+        name = str(runs_csv.parent.relative_to(root).as_posix())
         if name == "golden":
             continue
-        runs = pd.read_csv(runs_csv)
+        try:
+            runs = pd.read_csv(runs_csv)
+        except (OSError, ValueError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+            parts += [f"## {name}", "", f"({runs_csv} cannot be read: "
+                      f"{type(exc).__name__}: {' '.join(str(exc).split())[:200]})", ""]
+            continue
+        if "status" not in runs.columns:
+            parts += [f"## {name}", "", f"({runs_csv} has no status column)", ""]
+            continue
         kinds = sorted(set(runs["study.kind"])) if "study.kind" in runs else ["scene"]
         reports = [study_kind(k).report for k in kinds if study_kind(k).report is not None]
         if reports:

@@ -1,9 +1,10 @@
 """``heatsim reproduce``: run every shipped sweep and scene, draw the figures, write REPORT.md.
 
-Every shipped sweep (experiments/sweeps) and every shipped scene without a sweep of its name
-(experiments/scenes) runs through the sweep driver into ``<out>/<name>/``, the studies among
-them included (the speed-against-error study and its calibration). Sweeps whose runs write
-calibration records (a study's ``provides``) run first, so that the sweeps naming those
+Every shipped sweep (experiments/sweeps) runs through the sweep driver into ``<out>/<name>/``
+and every shipped scene without a sweep of its name (experiments/scenes) into
+``<out>/scenes/<name>/`` (experiments.paths: a scene and a sweep never share a folder), the
+studies among them included (the speed-against-error study and its calibration). Sweeps whose
+runs write calibration records (a study's ``provides``) run first, so that the sweeps naming those
 records with ``model.calibration`` find them; everything is validated before anything runs.
 All runs share the run context of ``<out>``: calibration records in ``<out>/calibration``,
 FEM solves cached in ``<out>/fem_cache``.
@@ -14,6 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from experiments.catalogue import shipped_scenes, shipped_sweeps
+from experiments.paths import results_dir_of
 from experiments.report import draw_figures, write_report
 from experiments.run.context import RunContext, active
 from experiments.scene.scene import load_scene
@@ -47,8 +49,8 @@ def reproduce(quick: bool = False, workers: int = 1, dask=None, out="results",
         for sw in studies:
             preflight_sweep(sw, pending)
     for sw in studies:
-        runs = run_sweep(sw, out / sw.name, workers=workers, dask=dask, progress=progress,
-                         context=context)
+        runs = run_sweep(sw, results_dir_of(out, sw.name, sw.kind), workers=workers,
+                         dask=dask, progress=progress, context=context)
         print(f"== {sw.name}\n{summary_table(runs, sw.axes)}")
     note = draw_figures(out, None if str(out) == "results" else out / "figures")
     report = write_report(out, figures_note=note)

@@ -5,7 +5,9 @@ has ``FIGURES`` (name -> caption) and ``draw(results_dir, out_dir) -> list[Path]
 raises :class:`MissingResults` naming every result file it needs and cannot find. Each is
 also a script: ``python -m paper_figures.fig5 --results results --out paper_figures/out``.
 
-:func:`draw_all` draws every figure it can and collects what is missing for the others;
+:func:`draw_all` draws every figure it can and collects what is missing for the others (an
+unreadable result file counts as missing: it names the file); a figure that fails in any
+other way is recorded with its error and the remaining figures are drawn all the same.
 :func:`figure_index` lists the drawn figures with captions for results/REPORT.md.
 
 A figure whose result files are missing is reported as missing (that is data); a figure
@@ -25,13 +27,20 @@ import json
 import sys
 from pathlib import Path
 
-from paper_figures.io import MissingResults, ResultSet, find_column, select_runs
+from paper_figures.io import (
+    MissingResults,
+    ResultSet,
+    UnreadableResult,
+    find_column,
+    select_runs,
+)
 
 __all__ = [
     "CORE_MODULES",
     "MODULES",
     "MissingResults",
     "DrawnFigures",
+    "FiguresFailed",
     "ResultSet",
     "draw_all",
     "figure_index",
@@ -47,13 +56,31 @@ CORE_MODULES = ("fig3", "fig4", "fig5", "profiles", "error_maps", "heatmap")
 #: that cannot be imported is an error naming it, never a missing figure.
 MODULES = CORE_MODULES + ("pareto",)
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "out"
+#: the default figure folder: relative to the current directory, as the default results folder
+#: is (a figure is never written into the installed package's folder)
+DEFAULT_OUT = Path("paper_figures") / "out"
 
 
 class DrawnFigures(dict):
-    """``{figure name: [written files]}``; ``.missing`` is a MissingResults or None."""
+    """``{figure name: [written files]}``; ``.missing`` is a MissingResults or None;
+    ``.failed`` is ``{figure module: "ErrorType: message"}`` of the figures that failed."""
 
     missing: MissingResults | None = None
+    failed: dict
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.failed = {}
+
+
+class FiguresFailed(Exception):
+    """Figures that could not be drawn for a reason other than missing results (strict
+    mode); ``.failed`` maps each to its error, ``.written`` holds what was drawn."""
+
+    def __init__(self, failed: dict, written: dict):
+        self.failed, self.written = dict(failed), dict(written)
+        super().__init__("figures not drawn: " + "; ".join(f"{k}: {v}" for k, v in
+                                                           self.failed.items()))
 
 
 def _module(name: str):
@@ -73,21 +100,31 @@ def draw_all(results_dir="results", out_dir=DEFAULT_OUT, strict: bool = True,
     returned dict maps each drawn figure module to the files it wrote. If anything is
     missing, ``strict=True`` then raises one :class:`MissingResults` listing, per figure,
     every missing file (its ``.written`` holds the dict of what was drawn); with
-    ``strict=False`` the dict is returned with ``.missing`` set.
+    ``strict=False`` the dict is returned with ``.missing`` set. A figure that raises
+    anything else (a result file that reads but is not what the figure expects) is recorded in
+    ``.failed`` and the others are drawn; ``strict=True`` then raises :class:`FiguresFailed`
+    (after MissingResults, if anything is missing too).
     """
     drawn = DrawnFigures()
     missing: dict[str, list[str]] = {}
     for name in only or MODULES:
+        module = _module(name)  # a module that cannot be imported is an error, at once
         try:
-            drawn[name] = _module(name).draw(results_dir, out_dir)
+            drawn[name] = module.draw(results_dir, out_dir)
         except MissingResults as exc:
             for fig, items in exc.missing.items():
                 missing.setdefault(fig, []).extend(items)
+        except UnreadableResult as exc:
+            missing.setdefault(name, []).append(str(exc))
+        except Exception as exc:  # noqa: BLE001 - one figure's failure stops only that one
+            drawn.failed[name] = f"{type(exc).__name__}: {' '.join(str(exc).split())[:300]}"
     if missing:
         drawn.missing = MissingResults(missing)
         if strict:
             drawn.missing.written = dict(drawn)
             raise drawn.missing
+    if drawn.failed and strict:
+        raise FiguresFailed(drawn.failed, dict(drawn))
     return drawn
 
 
@@ -105,8 +142,11 @@ def figure_index(out_dir=DEFAULT_OUT) -> list[tuple[str, Path, str]]:
         side = out / f"{name}.json"
         png = out / f"{name}.png"
         if side.is_file() and png.is_file():
-            rec = json.loads(side.read_text(encoding="utf-8"))
-            items.append((name, png, rec.get("caption", "")))
+            try:
+                rec = json.loads(side.read_text(encoding="utf-8"))
+            except (OSError, ValueError):  # a sidecar that does not read: not drawn
+                continue
+            items.append((name, png, rec.get("caption", "") if isinstance(rec, dict) else ""))
     return items
 
 
@@ -118,7 +158,7 @@ def main(argv=None, only=None) -> int:
     args = ap.parse_args(argv)
     try:
         drawn = draw_all(args.results, args.out, strict=True, only=only)
-    except MissingResults as exc:
+    except (MissingResults, FiguresFailed) as exc:
         for files in getattr(exc, "written", {}).values():
             for f in files:
                 print(f"wrote {f}")

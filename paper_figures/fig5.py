@@ -92,7 +92,7 @@ def draw(results_dir="results", out_dir="paper_figures/out") -> list:
         qs_row = qs.sort_values("run_id").iloc[0]
     else:
         for name in ("fig5_quasistatic", "fig5_static", "quasistatic"):
-            if (needs.results_dir / name / "runs.csv").is_file():
+            if (needs.locate(name) / "runs.csv").is_file():
                 qs_rs = needs.result_set(name)
                 qs_row = needs.run(qs_rs, "quasi-static run")
                 break

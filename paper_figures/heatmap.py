@@ -17,7 +17,15 @@ import numpy as np
 import pandas as pd
 
 from paper_figures import style
-from paper_figures.io import Needs, ResultSet, find_column, scene_value, select_runs
+from paper_figures.io import (
+    Needs,
+    ResultSet,
+    UnreadableResult,
+    find_column,
+    result_dirs,
+    scene_value,
+    select_runs,
+)
 
 __all__ = ["FIGURES", "CANDIDATES", "METRIC_PREFERENCE", "error_column", "grid_runs", "draw"]
 
@@ -53,20 +61,17 @@ def _is_grid(runs: pd.DataFrame) -> bool:
 def grid_runs(needs: Needs) -> tuple[ResultSet | None, pd.DataFrame]:
     """The result set of the damping x conductivity grid and its ok runs; records misses."""
     root = needs.results_dir
-    names = list(CANDIDATES)
-    if root.is_dir():
-        names += sorted(p.name for p in root.iterdir() if p.is_dir() and p.name != "golden"
-                        and p.name not in CANDIDATES)
-    for name in names:
-        rs = ResultSet(root / name)
+    dirs = list(dict.fromkeys([needs.locate(c) for c in CANDIDATES] + result_dirs(root)))
+    for d in dirs:
+        rs = ResultSet(d)
         if not rs.exists:
             continue
         try:
             runs = select_runs(rs.runs)
-        except (pd.errors.ParserError, pd.errors.EmptyDataError):
+        except UnreadableResult:
             continue
         if len(runs) and _is_grid(runs):
-            needs.result_set(name, curves=False)
+            needs.result_set(d, curves=False)
             for _, row in runs.iterrows():
                 needs._use_run(rs, row)
             return rs, runs

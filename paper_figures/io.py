@@ -7,21 +7,34 @@ reads them; it never imports a solver.
 
 A figure asks for what it needs through a :class:`Needs` collector, which records every
 missing file or run instead of stopping at the first, and raises one :class:`MissingResults`
-naming them all.
+naming them all. Reading one result set is :class:`paper_figures.resultset.ResultSet`
+(re-exported here with :func:`locate`, :func:`result_dirs` and :class:`UnreadableResult`); a
+result file that exists but does not read is recorded by :class:`Needs` as a missing item
+like an absent file, so one bad file stops only the figures that need it.
 """
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable, Mapping
-from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from paper_figures.resultset import (
+    SCENES_DIR,
+    ResultSet,
+    UnreadableResult,
+    locate,
+    result_dirs,
+)
+
 __all__ = [
     "MissingResults",
+    "UnreadableResult",
+    "SCENES_DIR",
+    "locate",
+    "result_dirs",
     "ResultSet",
     "Needs",
     "find_column",
@@ -56,69 +69,6 @@ class MissingResults(Exception):
             for it in items:
                 lines.append(f"  {fig}: {it}")
         return "\n".join(lines)
-
-
-class ResultSet:
-    """One results directory ``<results_dir>/<name>/``, read lazily."""
-
-    def __init__(self, root: str | Path):
-        self.root = Path(root)
-        self.name = self.root.name
-
-    def __repr__(self) -> str:
-        return f"ResultSet({str(self.root)!r})"
-
-    @property
-    def runs_path(self) -> Path:
-        return self.root / "runs.csv"
-
-    @property
-    def curves_path(self) -> Path:
-        return self.root / "curves.csv"
-
-    @property
-    def metadata_path(self) -> Path:
-        return self.root / "metadata.json"
-
-    def field_path(self, run_id: str) -> Path:
-        return self.root / "fields" / f"{run_id}.npz"
-
-    @property
-    def exists(self) -> bool:
-        return self.runs_path.is_file()
-
-    @cached_property
-    def runs(self) -> pd.DataFrame:
-        df = pd.read_csv(self.runs_path, dtype={"run_id": str})
-        if "status" not in df.columns:
-            df["status"] = "ok"
-        return df
-
-    @cached_property
-    def curves(self) -> pd.DataFrame:
-        return pd.read_csv(self.curves_path, dtype={"run_id": str, "model": str})
-
-    @cached_property
-    def metadata(self) -> dict:
-        if not self.metadata_path.is_file():
-            return {}
-        return json.loads(self.metadata_path.read_text(encoding="utf-8"))
-
-    def curve(self, run_id: str, model: str) -> pd.DataFrame:
-        """The rows of curves.csv of one run and model, sorted by time."""
-        c = self.curves
-        out = c[(c["run_id"] == run_id) & (c["model"] == model)]
-        return out.sort_values("time", kind="stable")
-
-    def fields(self, run_id: str) -> dict:
-        """The arrays of ``fields/<run_id>.npz`` as a dict (contact as an int)."""
-        with np.load(self.field_path(run_id), allow_pickle=False) as z:
-            d = {k: z[k] for k in z.files}
-        if "contact" in d:
-            d["contact"] = int(np.asarray(d["contact"]).reshape(-1)[0])
-        if "supports" in d:
-            d["supports"] = np.atleast_1d(d["supports"]).astype(np.int64)
-        return d
 
 
 def find_column(runs: pd.DataFrame, key: str) -> str:
@@ -239,15 +189,25 @@ class Needs:
             raise MissingResults({self.figure: self.missing})
 
     # -- accessors ------------------------------------------------------------------------
-    def result_set(self, name: str, curves: bool = True) -> ResultSet | None:
-        """``results/<name>/`` with its runs.csv (and curves.csv), or None when missing."""
-        rs = ResultSet(self.results_dir / name)
+    def locate(self, name: str) -> Path:
+        """The folder of the result set ``name`` (:func:`locate`)."""
+        return locate(self.results_dir, name)
+
+    def result_set(self, name, curves: bool = True) -> ResultSet | None:
+        """The result set ``name`` (a name, found by :func:`locate`, or a folder) with its
+        runs.csv (and curves.csv), or None when missing or unreadable (recorded)."""
+        rs = ResultSet(name if isinstance(name, Path) else self.locate(name))
         ok = True
         for p in [rs.runs_path] + ([rs.curves_path] if curves else []):
             if not p.is_file():
                 self.missing.append(f"{p} (no such file)")
                 ok = False
         if not ok:
+            return None
+        try:
+            _ = rs.runs, (rs.curves if curves else None)  # read now: a bad file is missing
+        except UnreadableResult as exc:
+            self.missing.append(str(exc))
             return None
         self._use(rs.runs_path)
         if curves:
@@ -268,28 +228,27 @@ class Needs:
         """
         candidates = list(candidates)
         seen = set()
-        order = [self.results_dir / c for c in candidates]
-        if self.results_dir.is_dir():
-            order += sorted(p for p in self.results_dir.iterdir()
-                            if p.is_dir() and p.name != "golden")
+        order = [self.locate(c) for c in candidates] + result_dirs(self.results_dir)
         for d in order:
-            if d.name in seen:
+            if d in seen:
                 continue
-            seen.add(d.name)
+            seen.add(d)
             rs = ResultSet(d)
             if not rs.exists or (curves and not rs.curves_path.is_file()):
                 continue
             try:
                 sel = select_runs(rs.runs, status=status, **criteria)
-            except (pd.errors.ParserError, pd.errors.EmptyDataError):
+            except UnreadableResult:
                 continue
             if prefix and not d.name.startswith(prefix) and "name" in sel.columns:
                 sel = sel[sel["name"].astype(str).str.startswith(prefix)]
             elif prefix and not d.name.startswith(prefix):
                 sel = sel.iloc[0:0]
             if len(sel):
-                return self.result_set(d.name, curves=curves)
-        existing = [c for c in candidates if (self.results_dir / c / "runs.csv").is_file()]
+                found = self.result_set(d, curves=curves)
+                if found is not None:
+                    return found
+        existing = [c for c in candidates if (self.locate(c) / "runs.csv").is_file()]
         if existing:
             self.runs(self.result_set(existing[0], curves=curves), what, status=status,
                       **criteria)  # records the missing run
@@ -308,7 +267,11 @@ class Needs:
         """The runs of ``rs`` matching ``criteria``; records a missing item when none."""
         if rs is None:
             return pd.DataFrame()
-        sel = select_runs(rs.runs, status=status, **criteria)
+        try:
+            sel = select_runs(rs.runs, status=status, **criteria)
+        except UnreadableResult as exc:
+            self.missing.append(str(exc))
+            return pd.DataFrame()
         if not len(sel) and required:
             label = f" ({what})" if what else ""
             crit = describe_criteria(status, **criteria)
@@ -333,7 +296,11 @@ class Needs:
         if not path.is_file():
             self.missing.append(f"{path} (no such file)")
             return None
-        d = rs.fields(str(row["run_id"]))
+        try:
+            d = rs.fields(str(row["run_id"]))
+        except UnreadableResult as exc:
+            self.missing.append(str(exc))
+            return None
         absent = [k for k in keys if k not in d]
         if absent:
             self.missing.append(f"{path}: no array {', '.join(absent)}")
@@ -349,7 +316,11 @@ class Needs:
         """The ``model`` curve of ``row`` from curves.csv, or None."""
         if rs is None or row is None:
             return None
-        c = rs.curve(str(row["run_id"]), model)
+        try:
+            c = rs.curve(str(row["run_id"]), model)
+        except UnreadableResult as exc:
+            self.missing.append(str(exc))
+            return None
         if not len(c):
             if required:
                 self.missing.append(f"{rs.curves_path}: no rows with run_id = {row['run_id']}"

@@ -19,7 +19,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from paper_figures import style
-from paper_figures.io import Needs, ResultSet, select_runs
+from paper_figures.io import Needs, ResultSet, UnreadableResult, result_dirs, select_runs
 
 __all__ = ["FIGURES", "CANDIDATES", "FEM_KEYS", "geodesic_distance", "load_direction",
            "split_displacement", "closure_runs", "closure_fields", "draw"]
@@ -68,11 +68,7 @@ def split_displacement(u: np.ndarray, direction: np.ndarray) -> tuple[np.ndarray
 
 
 def _fields_keys(rs: ResultSet, run_id: str) -> set:
-    p = rs.field_path(run_id)
-    if not p.is_file():
-        return set()
-    with np.load(p) as z:
-        return set(z.files)
+    return rs.field_keys(run_id)
 
 
 #: when a set holds several scenes, prefer these values (node-by-node FEM match, Fig. 3 load)
@@ -106,18 +102,15 @@ def closure_runs(needs: Needs, what: str) -> tuple[ResultSet | None, pd.DataFram
     earliest candidate. Records what is missing.
     """
     root = needs.results_dir
-    names = list(CANDIDATES)
-    if root.is_dir():
-        names += sorted(p.name for p in root.iterdir() if p.is_dir() and p.name != "golden"
-                        and p.name not in CANDIDATES)
+    dirs = list(dict.fromkeys([needs.locate(c) for c in CANDIDATES] + result_dirs(root)))
     best, best_runs, best_score = None, pd.DataFrame(), None
-    for rank, name in enumerate(names):
-        rs = ResultSet(root / name)
+    for rank, d in enumerate(dirs):
+        rs = ResultSet(d)
         if not rs.exists:
             continue
         try:
             runs = select_runs(rs.runs, closure=lambda c: c.notna())
-        except (pd.errors.ParserError, pd.errors.EmptyDataError):
+        except UnreadableResult:
             continue
         if not len(runs):
             continue
@@ -138,7 +131,7 @@ def closure_runs(needs: Needs, what: str) -> tuple[ResultSet | None, pd.DataFram
             needs.missing.append(f"{first.root / 'fields'}/<run_id>.npz: no run with "
                                  f"{' or '.join(FEM_KEYS.values())} ({what})")
         return None, best_runs
-    needs.result_set(best.name, curves=False)
+    needs.result_set(best.root, curves=False)
     for _, row in best_runs.iterrows():
         needs._use_run(best, row)
     return best, best_runs

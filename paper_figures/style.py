@@ -3,7 +3,12 @@
 Every figure module draws through this module so that all figures share sizes (an IEEE
 two-column page: 3.5 in one column, 7.16 in two columns), fonts, colour maps and the way
 files are written: PNG and PDF side by side, each carrying its provenance (scene names, run
-ids, result files) in its own metadata, plus a sidecar ``<name>.json``.
+ids, result files) in its own metadata, plus a sidecar ``<name>.json``. A figure is written
+whole or not at all (:func:`save`): the three files go to temporary files first, the old
+sidecar is removed, then PNG, PDF and the sidecar are moved into place; the sidecar comes last
+and is what marks a figure as drawn (paper_figures.figure_index), so a kill at any moment
+leaves the old figure, or no figure, never a PNG without its PDF and sidecar. Files get the
+permissions ``open`` gives (the umask), and each path must lie inside the figure folder.
 
 Also here: the 3-D surface primitive used by Fig. 3, Fig. 4 and the error maps
 (:func:`draw_surface`), so the surfaces look the same in every figure.
@@ -12,6 +17,8 @@ Also here: the 3-D surface primitive used by Fig. 3, Fig. 4 and the error maps
 from __future__ import annotations
 
 import json
+import os
+import secrets
 from pathlib import Path
 
 import matplotlib
@@ -276,8 +283,19 @@ def _meta_text(provenance: dict) -> dict:
     return {"scenes": scenes, "runs": runs, "files": files}
 
 
+def _inside(root: Path, name: str) -> Path:
+    """``root / name`` if it resolves inside ``root`` (paper_figures' twin of
+    experiments.paths.inside: this package imports nothing of experiments)."""
+    path = root / name
+    real_root = root.resolve()
+    if real_root not in path.resolve().parents:
+        raise ValueError(f"figure file {path} resolves outside its folder {real_root}")
+    return path
+
+
 def save(fig, out_dir, name: str, provenance: dict, caption: str = "") -> list[Path]:
-    """Write ``<name>.png``, ``<name>.pdf`` and ``<name>.json`` under ``out_dir``.
+    """Write ``<name>.png``, ``<name>.pdf`` and ``<name>.json`` under ``out_dir``, whole or
+    not at all (module docstring).
 
     ``provenance`` holds ``scenes`` (scene names), ``run_ids`` and ``files`` (the result
     files the figure was drawn from); it goes into the PNG text chunks, the PDF
@@ -286,16 +304,28 @@ def save(fig, out_dir, name: str, provenance: dict, caption: str = "") -> list[P
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     m = _meta_text(provenance)
-    png, pdf, side = out / f"{name}.png", out / f"{name}.pdf", out / f"{name}.json"
-    fig.savefig(png, dpi=PNG_DPI, metadata={
-        "Title": name, "Description": caption, "Software": "paper_figures (heatsim)",
-        "Source": m["files"], "Comment": f"scenes: {m['scenes']}; runs: {m['runs']}"})
-    fig.savefig(pdf, metadata={
-        "Title": name, "Subject": f"scenes: {m['scenes']}; results: {m['files']}",
-        "Keywords": f"runs: {m['runs']}", "Creator": "paper_figures (heatsim)"})
-    plt.close(fig)
+    png, pdf, side = (_inside(out, f"{name}.{ext}") for ext in ("png", "pdf", "json"))
+    token = secrets.token_hex(6)
+    tmp = {p: out / f".{p.name}.{token}.tmp" for p in (png, pdf, side)}
     record = {"figure": name, "caption": caption, **provenance,
               "outputs": [png.name, pdf.name]}
-    side.write_text(json.dumps(record, indent=1, sort_keys=True, default=str) + "\n",
-                    encoding="utf-8")
+    try:
+        fig.savefig(tmp[png], format="png", dpi=PNG_DPI, metadata={
+            "Title": name, "Description": caption, "Software": "paper_figures (heatsim)",
+            "Source": m["files"], "Comment": f"scenes: {m['scenes']}; runs: {m['runs']}"})
+        fig.savefig(tmp[pdf], format="pdf", metadata={
+            "Title": name, "Subject": f"scenes: {m['scenes']}; results: {m['files']}",
+            "Keywords": f"runs: {m['runs']}", "Creator": "paper_figures (heatsim)"})
+        with open(tmp[side], "x", encoding="utf-8") as fh:
+            fh.write(json.dumps(record, indent=1, sort_keys=True, default=str) + "\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        side.unlink(missing_ok=True)  # from here on the old figure no longer counts as drawn
+        os.replace(tmp[png], png)
+        os.replace(tmp[pdf], pdf)
+        os.replace(tmp[side], side)  # last: the figure is drawn
+    finally:
+        plt.close(fig)
+        for t in tmp.values():
+            t.unlink(missing_ok=True)
     return [png, pdf, side]

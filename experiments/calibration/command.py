@@ -71,7 +71,7 @@ def calibration_sweep(path, quick: bool = False, closures=None,
                                     name=base.name), source=str(path), quick=quick)
                  for cl in (closures or [base["model.closure"]]))
     return Sweep(base.name, runs, {"model.closure": [sc["model.closure"] for sc in runs]},
-                 str(path), str(path), file_hash(path), quick)
+                 str(path), str(path), file_hash(path), quick, kind="calibration")
 
 
 def calibrate_command(path, quick: bool = False, out=None, closures=None,

@@ -255,15 +255,35 @@ def build_solid(scene: Scene, surf):
                         grading=scene["references.grading"])
 
 
+#: ModelParameters fields -> the scene key that sets each (messages name the scene key)
+_PARAMETER_KEYS = {"young": "material.E", "poisson": "material.nu", "mass": "model.mass",
+                   "damping": "model.damping", "conductivity": "model.conductivity",
+                   "capacity": "model.capacity", "T0": "model.T0",
+                   "K_c": "model.tether_stiffness", "contact_radius": "contact.radius",
+                   "thickness": "model.thickness", "spring_stiffness": "model.spring_stiffness",
+                   "T_sat": "model.saturation_T", "f_max": "model.saturation_f"}
+
+
+def _scene_names(message: str) -> str:
+    """A heatsim message ``young: ...`` as ``material.E (ModelParameters.young): ...``."""
+    head, sep, rest = message.partition(":")
+    key = _PARAMETER_KEYS.get(head.split("[")[0])
+    return f"{key} (ModelParameters.{head}){sep}{rest}" if key and sep else message
+
+
 def preflight(scene: Scene, pending: dict | None = None) -> None:
     """Build the mesh, supports, contact, parameters and protocol (cheap), so that scene
     errors only found against the mesh (contact in B, node ids) are bad input, not runs.
 
     ``pending`` : {calibration record name: closure} of records that a study run before this
     scene will write; a scene naming one is checked against its closure instead of the file.
+    The run's memory is estimated first (experiments.run.budget): a mesh beyond the machine
+    is refused before it is built.
     """
+    from experiments.run.budget import check_memory
     from heatsim.errors import HeatsimError
 
+    check_memory(scene)
     name = scene["model.calibration"]
     record = None
     if name and name in (pending or {}):
@@ -279,7 +299,7 @@ def preflight(scene: Scene, pending: dict | None = None) -> None:
     except SceneError:
         raise
     except HeatsimError as exc:
-        raise SceneError(f"{scene.source or scene.name}: {exc}") from exc
+        raise SceneError(f"{scene.source or scene.name}: {_scene_names(str(exc))}") from exc
     if contact in set(supports.tolist()):
         raise SceneError(f"{scene.source or scene.name}: contact node {contact} is a support "
                          "node (docs/MODEL.md §6); change contact.* or supports.*")

@@ -7,16 +7,20 @@ kind, and of :func:`code_digest` (the source of ``reference_fem`` and the versio
 scipy and scikit-fem), so that a change to the solver never reads an old result. An entry is
 ``<cache>/<key>.npz`` (the :class:`reference_fem.FEMResult` arrays, its scalars and ``info``
 as JSON, and the warnings the solve emitted, which a hit emits again), written atomically. A
-file that does not read back is a miss (the solve is redone and the file rewritten). Failed
-solves are not cached.
+file that does not read back as a consistent FEMResult (truncated, garbage, arrays of the
+wrong shape or not finite) is reported (:class:`experiments.errors.CorruptFileWarning`),
+moved into ``<cache>/corrupt/`` with a UTC time stamp and counts as a miss: the solve is
+redone and the entry written again. Failed solves are not cached.
 """
 
 from __future__ import annotations
 
+import datetime as _dt
 import hashlib
 import importlib
 import importlib.util
 import json
+import os
 import warnings
 from functools import lru_cache
 from importlib import metadata as _md
@@ -25,6 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from experiments.atomic import atomic_save_npz, json_default
+from experiments.errors import CorruptFileWarning
+from experiments.paths import check_name, inside
 
 __all__ = ["code_digest", "problem_key", "load_solve", "save_solve"]
 
@@ -84,33 +90,69 @@ def problem_key(kind: str, problem) -> str:
 def save_solve(cache_dir, key: str, res, caught=()) -> None:
     """Store ``res`` (FEMResult) and the warnings ``caught`` (``warnings.WarningMessage``)."""
     cache_dir = Path(cache_dir)
+    path = inside(cache_dir, f"{check_name(key, 'FEM cache key')}.npz")
     cache_dir.mkdir(parents=True, exist_ok=True)
     meta = {k: getattr(res, k) for k in _SCALARS}
     meta["info"] = res.info
     meta["warnings"] = [[w.category.__module__, w.category.__qualname__, str(w.message)]
                         for w in caught]
     arrays = {k: np.asarray(getattr(res, k)) for k in _ARRAYS}
-    atomic_save_npz(cache_dir / f"{key}.npz",
-                    meta=np.array(json.dumps(meta, default=json_default)), **arrays)
+    atomic_save_npz(path, meta=np.array(json.dumps(meta, default=json_default)), **arrays)
 
 
 def load_solve(cache_dir, key: str):
     """The cached FEMResult of ``key``, its warnings emitted again; None on a miss."""
     from reference_fem.result import FEMResult
 
-    path = Path(cache_dir) / f"{key}.npz"
+    path = inside(cache_dir, f"{check_name(key, 'FEM cache key')}.npz")
     if not path.exists():
         return None
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in _ARRAYS}
             meta = json.loads(str(z["meta"]))
+        _check_entry(arrays, meta)
         res = FEMResult(**arrays, **{k: meta[k] for k in _SCALARS}, info=meta["info"])
-    except (OSError, ValueError, KeyError, TypeError):  # unreadable: recompute
+    except Exception as exc:  # noqa: BLE001 - any failure to read back is a corrupt entry
+        moved = _set_aside(path)
+        warnings.warn(f"FEM cache entry {path} is unreadable ({type(exc).__name__}: "
+                      f"{' '.join(str(exc).split())[:200]}); moved to {moved}, solving again",
+                      CorruptFileWarning, stacklevel=2)
         return None
     for module, qualname, message in meta["warnings"]:
         warnings.warn(message, _warning_class(module, qualname), stacklevel=2)
     return res
+
+
+def _check_entry(arrays: dict, meta) -> None:
+    """ValueError unless the arrays and metadata make a consistent, finite FEMResult."""
+    if not isinstance(meta, dict) or not all(k in meta for k in (*_SCALARS, "info",
+                                                                   "warnings")):
+        raise ValueError("metadata incomplete")
+    n = arrays["force"].shape
+    if arrays["force"].ndim != 1 or arrays["displacement"].shape != n:
+        raise ValueError("force and displacement are not paths of equal length")
+    U = arrays["surface_displacement"]
+    if U.ndim != 3 or U.shape[0] != n[0] or U.shape[2] != 3:
+        raise ValueError(f"surface_displacement has shape {U.shape}")
+    for k in ("force", "displacement", "surface_displacement"):
+        if not np.all(np.isfinite(arrays[k])):
+            raise ValueError(f"{k} is not finite")
+    if not all(isinstance(w, list) and len(w) == 3 for w in meta["warnings"]):
+        raise ValueError("stored warnings are not [module, class, message] triples")
+
+
+def _set_aside(path: Path) -> Path:
+    """Move a corrupt entry into ``corrupt/`` beside it, with a UTC time stamp."""
+    stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%S.%fZ")
+    dest_dir = inside(path.parent, "corrupt")
+    dest = dest_dir / f"{stamp}-{path.name}"
+    try:
+        dest_dir.mkdir(exist_ok=True)
+        os.replace(path, dest)
+    except OSError:  # another process moved it first, or a read-only cache
+        return dest
+    return dest
 
 
 def _warning_class(module: str, qualname: str) -> type[Warning]:

@@ -23,7 +23,11 @@ from experiments.run.context import active
 from experiments.run.result import CURVE_COLUMNS, CURVE_MODELS, RunResult, empty_curves
 from experiments.scene.scene import Scene
 
-__all__ = ["RunResult", "run_scene", "execute_run", "scene_columns", "CURVE_MODELS"]
+__all__ = ["RunResult", "run_scene", "execute_run", "scene_columns", "CURVE_MODELS",
+           "MAX_TIME_LIMIT", "check_time_limit"]
+
+#: the longest per-run time limit (s): 30 days; SIGALRM's timer cannot take much more
+MAX_TIME_LIMIT = 30 * 86400.0
 
 #: one run at a time per process: simulate_scene captures warnings with the process-global
 #: warnings.catch_warnings, so concurrent runs in threads (a Dask worker) would mix messages
@@ -36,6 +40,20 @@ class RunTimeout(BaseException):
 
 def _on_alarm(signum, frame):
     raise RunTimeout
+
+
+def check_time_limit(value, what: str = "--time-limit") -> float | None:
+    """A per-run time limit in seconds: None, or a finite number in (0, MAX_TIME_LIMIT];
+    otherwise a ParameterError naming ``what``, the range and the value."""
+    from heatsim.errors import ParameterError
+
+    if value is None:
+        return None
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not ok or not 0.0 < float(value) <= MAX_TIME_LIMIT:
+        raise ParameterError(f"{what} must be a number of seconds in (0, {MAX_TIME_LIMIT:g}] "
+                             f"(30 days), got {value!r}")
+    return float(value)
 
 
 def scene_columns(scene: Scene) -> dict:

@@ -1,8 +1,9 @@
 """Scene files: read TOML, validate every key, resolve defaults and units to a frozen Scene.
 
 A scene is resolved in this order: file -> flattened dotted keys -> the scene's ``[quick]``
-table (``quick=True``) -> sweep overrides -> the generic quick caps :data:`QUICK_LIMITS`
-(``quick=True``) -> the seed-units preset
+table (``quick=True``) -> sweep overrides -> every given value checked -> the generic quick
+caps :data:`QUICK_LIMITS` (``quick=True``; a value out of range is an error, not capped)
+-> the seed-units preset
 -> shape-dependent defaults -> schema defaults -> type and range checks -> cross-key checks ->
 conversion to SI. Any error raises :class:`heatsim.errors.SceneError` naming the file, the key,
 the allowed range and the value; nothing is built or written before a scene validates.
@@ -15,12 +16,15 @@ import hashlib
 import json
 import os
 import sys
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from experiments.errors import SceneError
+from experiments.errors import SceneError, SceneWarning
+from experiments.inputs import read_text
+from experiments.paths import check_name
 from experiments.scene.schema import (
     AUTO,
     SCHEMA,
@@ -108,16 +112,15 @@ def canonical_json(obj) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
-def read_toml(path: str | os.PathLike) -> dict:
-    """Parse a TOML file; syntax errors become SceneError naming the file, line and column."""
+def read_toml(path: str | os.PathLike, what: str = "scene file") -> dict:
+    """Parse a TOML file read through experiments.inputs.read_text (size cap, UTF-8 text);
+    syntax errors become SceneError naming the file, line and column."""
     path = Path(path)
+    text = read_text(path, what)
     try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"{path}: invalid TOML: {exc}") from exc
-    except IsADirectoryError as exc:
-        raise SceneError(f"{path}: is a directory, not a scene file") from exc
 
 
 def _where(source: str) -> str:
@@ -148,6 +151,9 @@ def load_scene(spec: str | os.PathLike | Mapping, quick: bool = False,
         if not path.exists():
             raise FileNotFoundError(f"scene file not found: {path}")
         data, source, stem = read_toml(path), str(path), path.stem
+        if not data:
+            warnings.warn(f"{path}: the scene file is empty; every key takes its default "
+                          "(docs/SCENES.md)", SceneWarning, stacklevel=2)
     where = _where(source)
     quick_table = data.pop("quick", {}) or {}
     if not isinstance(quick_table, Mapping):
@@ -160,6 +166,8 @@ def load_scene(spec: str | os.PathLike | Mapping, quick: bool = False,
         if k not in SCHEMA:
             raise SceneError(unknown_key_message(k, where + "override: "))
         given[k] = v
+    for k, v in given.items():  # every value is checked as given, before any quick cap
+        validate_value(SCHEMA[k], v, where)
     if quick:  # the hard caps of --quick apply last (study.* keys only in a study's runs)
         study = given.get("study.kind", SCHEMA["study.kind"].default) != "scene"
         for k, bound in QUICK_LIMITS.items():
@@ -173,7 +181,8 @@ def load_scene(spec: str | os.PathLike | Mapping, quick: bool = False,
         for k, v in quick_given.items():
             validate_value(SCHEMA[k], v, where + "[quick] ")
     values = _resolve(given, where)
-    scene_name = name or values.get("name") or stem
+    scene_name = check_name(name or values.get("name") or stem, f"{where}scene name",
+                            reserved=True)
     values["name"] = scene_name
     return Scene(scene_name, values, given, source, quick)
 

@@ -4,6 +4,17 @@
 The keys themselves are the table of experiments.scene.fields. :func:`validate_value` checks
 one value against its :class:`Field` and :func:`unknown_key_message` builds the "did you mean"
 message (difflib). docs/SCENES.md is generated from the table by :func:`schema_markdown`.
+
+Rules that hold for every key, whatever its table entry says (docs/SCENES.md "Keys"):
+
+- a number is 0 or has a magnitude in [:data:`MIN_MAGNITUDE`, :data:`MAX_MAGNITUDE`]
+  (1e-100 to 1e100): beyond, squares and products of scene values overflow or underflow in
+  double precision (a coordinate of 1e308, a subnormal mass), so the value cannot be computed
+  with; an integer lies in [-2**53, 2**53] (exact in a double, as runs.csv stores it);
+- -0.0 is stored as 0.0 (one value, one run id);
+- the keys of :data:`NAME_KEYS` name files, so their values are plain file-name components
+  (experiments.paths.check_name);
+- a key given twice, as a quoted dotted key and inside its table, is an error (:func:`flatten`).
 """
 
 from __future__ import annotations
@@ -14,11 +25,24 @@ from collections.abc import Mapping
 from typing import Any
 
 from experiments.errors import SceneError
+from experiments.paths import check_name
 from experiments.scene.fields import AUTO, FIELDS, STUDY_KINDS, Field
 from experiments.scene.units import DIMENSIONS, LOAD_DIMENSIONS
 
 __all__ = ["AUTO", "Field", "SCHEMA", "SECTIONS", "STUDY_KINDS", "validate_value",
-           "unknown_key_message", "flatten", "schema_markdown"]
+           "unknown_key_message", "flatten", "schema_markdown", "MIN_MAGNITUDE",
+           "MAX_MAGNITUDE", "MAX_INTEGER", "NAME_KEYS"]
+
+#: smallest non-zero magnitude and largest magnitude of a number in a scene
+MIN_MAGNITUDE = 1e-100
+MAX_MAGNITUDE = 1e100
+#: largest magnitude of an integer in a scene (exact in a double)
+MAX_INTEGER = 2**53
+#: keys whose value names a file: key -> (what the name is, also a .json path allowed);
+#: "" (the default) stays allowed
+NAME_KEYS = {"name": ("scene name", False),
+             "study.record": ("study.record (a calibration record name)", False),
+             "model.calibration": ("model.calibration (a calibration record name)", True)}
 
 #: dotted key -> Field
 SCHEMA: dict[str, Field] = {f.key: f for f in FIELDS}
@@ -46,14 +70,37 @@ def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+def _check_magnitude(v, where: str, label: str) -> None:
+    """The rules for every number (module docstring): finite, 0 or 1e-100..1e100; integers
+    within 2**53."""
+    if isinstance(v, int):
+        if abs(v) > MAX_INTEGER:
+            raise SceneError(f"{where}{label} must be an integer of magnitude at most 2**53 "
+                             f"= {MAX_INTEGER} (every integer in a scene), got {v!r}")
+        return
+    if math.isfinite(v) and v != 0.0 and not (MIN_MAGNITUDE <= abs(v) <= MAX_MAGNITUDE):
+        raise SceneError(f"{where}{label} = {v!r} is outside the magnitudes a scene accepts "
+                         f"(0, or 1e-100 to 1e100 in size: beyond, products of scene values "
+                         "overflow or underflow in double precision)")
+
+
+def _as_float(v, where: str, label: str) -> float:
+    """A TOML number as a float (an integer too large for a double is refused by name)."""
+    if isinstance(v, int) and abs(v) > 10**100:
+        raise SceneError(f"{where}{label} = {v:.3e} is outside the magnitudes a scene accepts "
+                         "(0, or 1e-100 to 1e100 in size)")
+    return float(v)
+
+
 def _check_number(field: Field, v, where: str, label: str):
-    if not math.isfinite(v):
+    if not isinstance(v, int) and not math.isfinite(v):
         raise SceneError(f"{where}{label} must be {field.range_text()}, got {v!r}")
     lo, hi = field.lo, field.hi
     bad = (lo is not None and (v < lo or (field.open_lo and v == lo))) or (
         hi is not None and (v > hi or (field.open_hi and v == hi)))
     if bad:
         raise SceneError(f"{where}{label} must be {field.range_text()}, got {v!r}")
+    _check_magnitude(v, where, label)
 
 
 def validate_value(field: Field, v: Any, where: str = "") -> Any:
@@ -64,12 +111,17 @@ def validate_value(field: Field, v: Any, where: str = "") -> Any:
         return AUTO
     if key == "model.mass" and v in MASS_WORDS:
         return v
+    if key in NAME_KEYS and isinstance(v, str) and v:
+        what, json_path = NAME_KEYS[key]
+        if not (json_path and v.endswith(".json")):
+            check_name(v, f"{where}{what}", reserved=key == "name")
     k = field.kind
     if k == "float":
         if not _is_number(v):
             raise SceneError(bad)
-        _check_number(field, float(v), where, key)
-        return float(v)
+        x = _as_float(v, where, key)
+        _check_number(field, x, where, key)
+        return x + 0.0  # -0.0 -> 0.0
     if k == "int":
         if not isinstance(v, int) or isinstance(v, bool):
             raise SceneError(bad)
@@ -100,8 +152,9 @@ def validate_value(field: Field, v: Any, where: str = "") -> Any:
             if k == "floats":
                 if not _is_number(x):
                     raise SceneError(bad)
-                _check_number(field, float(x), where, label)
-                out.append(float(x))
+                xf = _as_float(x, where, label)
+                _check_number(field, xf, where, label)
+                out.append(xf + 0.0)
             elif k == "ints":
                 if not isinstance(x, int) or isinstance(x, bool):
                     raise SceneError(bad)
@@ -150,10 +203,13 @@ def _validate_regions(field: Field, v, where: str) -> list[dict]:
                       and all(_is_number(c) and math.isfinite(c) for c in x))
                 if not ok:
                     raise SceneError(f"{label}.{rk} must be 3 finite numbers, got {x!r}")
-                r[rk] = [float(c) for c in x]
+                for i, c in enumerate(x):
+                    _check_magnitude(float(c), "", f"{label}.{rk}[{i}]")
+                r[rk] = [float(c) + 0.0 for c in x]
             else:
                 if not (_is_number(x) and math.isfinite(x) and x > 0):
                     raise SceneError(f"{label}.{rk} must be a finite number > 0, got {x!r}")
+                _check_magnitude(float(x), "", f"{label}.{rk}")
                 r[rk] = float(x)
         out.append(r)
     return out
@@ -195,21 +251,30 @@ def _is_prefix(key: str) -> bool:
 def flatten(data, where: str = "", prefix: str = "") -> dict:
     """Nested tables -> dotted keys; an unknown key raises with a did-you-mean hint.
 
-    A key may also be written dotted and quoted (``"model.damping" = 4``).
+    A key may also be written dotted and quoted (``"model.damping" = 4``); a key given both
+    ways (``"model.damping" = 4`` and ``[model] damping = 5``) is an error naming it.
     """
     out: dict[str, Any] = {}
+
+    def merge(part: dict) -> None:
+        twice = sorted(set(part) & set(out))
+        if twice:
+            raise SceneError(f"{where}{twice[0]} is given twice (as a quoted dotted key and "
+                             "inside its table); give it once")
+        out.update(part)
+
     for k, v in data.items():
         key = f"{prefix}{k}"
         if key in SCHEMA:
-            out[key] = v
+            merge({key: v})
         elif isinstance(v, Mapping) and _is_prefix(key):
-            out.update(flatten(v, where, key + "."))
+            merge(flatten(v, where, key + "."))
         elif "." in k:
             parts = k.split(".")
             nested: Any = v
             for p in reversed(parts[1:]):
                 nested = {p: nested}
-            out.update(flatten({parts[0]: nested}, where, prefix))
+            merge(flatten({parts[0]: nested}, where, prefix))
         else:
             raise SceneError(unknown_key_message(key, where))
     return out

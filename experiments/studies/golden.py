@@ -13,9 +13,16 @@ every deterministic number of the run (``status``, the ``metric.*`` columns, and
 curves of every model sampled at fixed fractions of their time span,
 ``curve.<model>.<force|displacement>@<fraction>``). A quantity passes when
 ``|new - ref| <= atol + rtol * |ref|`` (NaN matches NaN; strings must be equal). The check
-fails when a case's file is missing, when the file lacks one of the four columns, when a
-reference quantity is not produced any more, or when the run produces a quantity the file
-does not have. ``update_golden`` rewrites the files and keeps the tolerances already there.
+fails when cases.toml lists no case, when a case's file is missing, when the file lacks one of
+the four columns, when a reference quantity is not produced any more, when the run produces a
+quantity the file does not have, or when the folder holds a ``<name>.csv`` of no listed case
+(an orphan: a case removed from cases.toml would otherwise go unchecked). Before any case
+runs, every reference file is read and checked: a file that is not UTF-8 CSV text, a quantity
+listed twice, or a tolerance that is not a finite number >= 0 (a NaN, infinite or negative
+tolerance would let any change pass) is a SceneError naming the file, the quantity and the
+value (exit status 2). Case names are plain file names
+(experiments.paths.check_name). ``update_golden`` rewrites the files and keeps the tolerances
+already there.
 """
 
 from __future__ import annotations
@@ -31,6 +38,8 @@ import pandas as pd
 from experiments.atomic import atomic_write_csv
 from experiments.catalogue import GOLDEN_DIR as _GOLDEN_DIR
 from experiments.errors import SceneError
+from experiments.inputs import read_text
+from experiments.paths import check_name, inside
 from experiments.scene.scene import load_scene, read_toml
 
 __all__ = ["GOLDEN_DIR", "GoldenCase", "CheckReport", "load_cases", "quantities",
@@ -54,8 +63,13 @@ def load_cases(gdir: str | os.PathLike = GOLDEN_DIR) -> list[GoldenCase]:
     path = gdir / "cases.toml"
     if not path.exists():
         raise FileNotFoundError(f"golden case list not found: {path}")
-    data = read_toml(path)
-    out = []
+    data = read_toml(path, "golden case list")
+    unknown = sorted(set(data) - {"case"})
+    if unknown:
+        raise SceneError(f"{path}: unknown key '{unknown[0]}' (cases are [[case]] tables)")
+    if not isinstance(data.get("case", []), list):
+        raise SceneError(f"{path}: case must be a list of [[case]] tables")
+    out, names = [], set()
     for i, c in enumerate(data.get("case", [])):
         if not isinstance(c, dict) or "name" not in c or "scene" not in c:
             raise SceneError(f"{path}: case[{i}] needs name and scene")
@@ -63,7 +77,14 @@ def load_cases(gdir: str | os.PathLike = GOLDEN_DIR) -> list[GoldenCase]:
         if extra:
             raise SceneError(f"{path}: case[{i}]: unknown key '{sorted(extra)[0]}' "
                              "(allowed: name, scene, set)")
-        out.append(GoldenCase(c["name"], (gdir / c["scene"]).resolve(), dict(c.get("set", {}))))
+        name = check_name(c["name"], f"{path}: case[{i}].name")
+        if name in names:
+            raise SceneError(f"{path}: case[{i}].name {name!r} is used twice")
+        names.add(name)
+        if not isinstance(c["scene"], str) or not isinstance(c.get("set", {}), dict):
+            raise SceneError(f"{path}: case[{i}]: scene must be a path (a string) and set a "
+                             "table of scene keys")
+        out.append(GoldenCase(name, (gdir / c["scene"]).resolve(), dict(c.get("set", {}))))
     return out
 
 
@@ -152,7 +173,7 @@ class CheckReport:
                 lines.append(f"  {d.ratio:10.3g}  {d.case}: {d.quantity}  ref={d.ref!r} "
                              f"new={d.new!r} (atol={d.atol:g}, rtol={d.rtol:g})")
         for p in self.problems:
-            lines.append(f"  MISSING  {p}")
+            lines.append(f"  PROBLEM  {p}")
         n_fail = len(self.failures) + len(self.problems)
         verdict = "PASSED" if self.passed else f"FAILED ({n_fail} problem(s))"
         lines.append(f"heatsim check: {self.n_cases} case(s), {len(self.deviations)} "
@@ -170,9 +191,10 @@ def _run_case(case: GoldenCase, run_fn=None, out=None):
         from experiments.sweep.store import ResultStore
 
         store = ResultStore(Path(out))
-        store.create()
-        store.write_record(res["run_id"], res["row"], curves, res["fields"])
-        store.consolidate()
+        with store.locked():
+            store.create()
+            store.write_record(res["run_id"], res["row"], curves, res["fields"])
+            store.consolidate()
     return res["row"], curves
 
 
@@ -187,7 +209,31 @@ def _select(cases, names):
 
 
 def _read_reference(path: Path) -> pd.DataFrame:
-    ref = pd.read_csv(path, dtype={"quantity": str, "value": str}, keep_default_na=False)
+    """A reference file as text columns; SceneError when it is not CSV text, or when a value
+    or a tolerance does not parse or a tolerance is not a finite number >= 0."""
+    import io
+
+    text = read_text(path, "golden reference file")
+    try:
+        ref = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
+        raise SceneError(f"{path}: not a golden reference table (CSV with columns "
+                         f"{', '.join(_COLUMNS)}): {' '.join(str(exc).split())}") from exc
+    for col in ("atol", "rtol"):
+        if col not in ref.columns:
+            continue
+        for qn, v in zip(ref.get("quantity", ref.index.astype(str)), ref[col], strict=True):
+            try:
+                x = float(v)
+            except ValueError:
+                x = None
+            if x is None or not math.isfinite(x) or x < 0:
+                raise SceneError(f"{path}: {col} of {qn} must be a finite number >= 0 (a NaN, "
+                                 f"infinite or negative tolerance passes any change), got {v!r}")
+    if "quantity" in ref.columns:
+        dup = ref["quantity"][ref["quantity"].duplicated()]
+        if len(dup):
+            raise SceneError(f"{path}: quantity {dup.iloc[0]} is listed twice")
     return ref
 
 
@@ -198,17 +244,36 @@ def _parse(v: str):
         return v
 
 
+def orphan_files(gdir, cases) -> list[Path]:
+    """The ``<name>.csv`` files of ``gdir`` that belong to no case."""
+    names = {c.name for c in cases}
+    return sorted(p for p in Path(gdir).glob("*.csv") if p.stem not in names)
+
+
 def check_golden(gdir=GOLDEN_DIR, cases=None, run_fn=None, out=None) -> CheckReport:
-    """Rerun every case and compare it with its reference file."""
+    """Rerun every case and compare it with its reference file (every reference file is read
+    and checked first, so a bad one stops the check before anything runs)."""
     gdir = Path(gdir)
     report = CheckReport()
-    for case in _select(load_cases(gdir), cases):
+    all_cases = load_cases(gdir)
+    selected = _select(all_cases, cases)
+    if not all_cases:
+        report.problems.append(f"{gdir / 'cases.toml'} lists no case: nothing is checked")
+    for orphan in orphan_files(gdir, all_cases):
+        report.problems.append(f"{orphan} belongs to no case of {gdir / 'cases.toml'} (an "
+                               "orphan reference: restore its case or delete the file)")
+    refs = {}
+    for case in selected:
+        path = inside(gdir, f"{case.name}.csv")
+        if path.exists():
+            refs[case.name] = _read_reference(path)
+    for case in selected:
         report.n_cases += 1
         path = gdir / f"{case.name}.csv"
-        if not path.exists():
+        if case.name not in refs:
             report.problems.append(f"{case.name}: reference file {path} is missing")
             continue
-        ref = _read_reference(path)
+        ref = refs[case.name]
         missing_cols = [c for c in _COLUMNS if c not in ref.columns]
         if missing_cols:
             report.problems.append(f"{case.name}: {path.name} lacks column(s) "
@@ -234,14 +299,19 @@ def update_golden(gdir=GOLDEN_DIR, cases=None, run_fn=None, out=None) -> list[Pa
     """Rerun the cases and rewrite their reference files, keeping existing tolerances."""
     gdir = Path(gdir)
     written = []
-    for case in _select(load_cases(gdir), cases):
-        path = gdir / f"{case.name}.csv"
-        tol = {}
+    tols = {}
+    selected = _select(load_cases(gdir), cases)
+    for case in selected:  # every kept tolerance is read and checked before anything runs
+        path = inside(gdir, f"{case.name}.csv")
+        tols[case.name] = {}
         if path.exists():
             old = _read_reference(path)
             if set(_COLUMNS) <= set(old.columns):
-                tol = {q: (float(a), float(r)) for q, a, r in
-                       zip(old["quantity"], old["atol"], old["rtol"], strict=False)}
+                tols[case.name] = {q: (float(a), float(r)) for q, a, r in
+                                   zip(old["quantity"], old["atol"], old["rtol"], strict=False)}
+    for case in selected:
+        path = inside(gdir, f"{case.name}.csv")
+        tol = tols[case.name]
         row, curves = _run_case(case, run_fn, out)
         new = quantities(row, curves)
         recs = []

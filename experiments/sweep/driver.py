@@ -1,8 +1,15 @@
 """Drive a sweep: skip stored runs, execute the rest, store each as it finishes, consolidate.
 
-Resume is by content: a run whose id has a record under ``runs/`` is not run again. Each
-finished run is stored at once (atomically), so Ctrl-C or a kill loses at most the runs in
-flight. The tables are consolidated at the end, and also when the sweep is interrupted.
+Resume is by content: a run whose id has a record under ``runs/`` that verifies (the record
+reads, its fields file matches its checksum) is not run again; a record or fields file that
+fails is reported, moved into ``corrupt/`` and the run is computed again. Each finished run is
+stored at once (atomically), so Ctrl-C, SIGTERM or a kill loses at most the runs in flight.
+The tables are consolidated at the end, and also when the sweep is interrupted (Ctrl-C or
+SIGTERM: the pool's workers are ended first, experiments.interrupt).
+
+Everything that can be refused is refused before the first write: the time limit, the Dask
+scheduler (connected to with a timeout), the folder's lock (one writer per results folder,
+experiments.sweep.store) and a folder that holds another scene's or sweep's results.
 """
 
 from __future__ import annotations
@@ -13,11 +20,13 @@ import time
 
 import pandas as pd
 
+from experiments.errors import StorageError
+from experiments.interrupt import terminate_as_interrupt
 from experiments.provenance import collect_metadata, utc_now
 from experiments.run.context import RunContext
-from experiments.run.runner import execute_run, run_scene
+from experiments.run.runner import check_time_limit, execute_run, run_scene
 from experiments.studies.kinds import study_kind
-from experiments.sweep.executors import WorkerLost, make_executor
+from experiments.sweep.executors import DaskExecutor, WorkerLost, make_executor
 from experiments.sweep.store import ResultStore
 from experiments.sweep.sweep import Sweep
 
@@ -75,22 +84,52 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
     retry_failed : bool
         Rerun runs stored with status ``failed``.
     time_limit : float, optional
-        Seconds per run; a run still going is stored as failed with its message (serial and
-        pool executors; see :func:`experiments.run.runner.execute_run`).
+        Seconds per run, in (0, 30 days]; a run still going is stored as failed with its
+        message (see :func:`experiments.run.runner.execute_run`).
     context : RunContext, optional
         Where runs find calibration records and cache FEM solves (default: results/calibration,
         no cache).
     """
-    if time_limit is not None and not (float(time_limit) > 0):
-        from heatsim.errors import ParameterError
-
-        raise ParameterError(f"time_limit: allowed range (0, inf) or None; got {time_limit!r}")
+    time_limit = check_time_limit(time_limit, "time_limit")
     run_fn = run_fn or run_scene
     store = ResultStore(out)
-    store.create()
+    dask_ex = DaskExecutor(dask) if dask is not None else None  # connect before any write
+    try:
+        with store.locked(), terminate_as_interrupt():
+            _check_owner(store, sweep)
+            store.create()
+            return _run_locked(sweep, store, workers, dask, dask_ex, run_fn, progress,
+                               retry_failed, command, time_limit, context)
+    finally:
+        if dask_ex is not None:
+            dask_ex.close()
+
+
+def _check_owner(store: ResultStore, sweep: Sweep) -> None:
+    """Refuse a folder holding the results of another scene or sweep (metadata.json names
+    it): its runs.csv would be rewritten with this sweep's runs only."""
+    meta = store.read_metadata()
+    if not meta:
+        return
+    name, kind = meta.get("sweep"), meta.get("kind")
+    if (name is not None and name != sweep.name) or (kind is not None and kind != sweep.kind):
+        raise StorageError(f"{store.root} holds the results of the {kind or 'sweep'} "
+                           f"{name!r} ({meta.get('sweep_file', '?')}), not of the "
+                           f"{sweep.kind} {sweep.name!r}; write elsewhere with --out")
+
+
+def _run_locked(sweep, store, workers, dask, dask_ex, run_fn, progress, retry_failed,
+                command, time_limit, context) -> pd.DataFrame:
+    """:func:`run_sweep` once the folder is locked, owned and created."""
     meta = collect_metadata(sweep, command, {"executor": "dask" if dask else
                                              ("pool" if workers > 1 else "serial"),
                             "workers": workers, "time_limit": time_limit})
+    bad = store.verify(sweep.run_ids)
+    for rid, why in bad.items():
+        print(f"heatsim: stored run {rid} in {store.root}: {why}; the run is computed again",
+              file=sys.stderr)
+    if bad:
+        meta["corrupt"] = bad
     store.write_metadata(meta)
     stored = store.stored_ids()
     if retry_failed:
@@ -99,7 +138,8 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
                 stored.discard(rid)
     todo = [s for s in sweep.scenes if s.run_id not in stored]
     n_done = len(sweep.scenes) - len(todo)
-    counts = {"ok": 0, "failed": 0, "unstable": 0, "skipped": n_done, "lost": 0}
+    counts = {"ok": 0, "failed": 0, "unstable": 0, "skipped": n_done, "lost": 0,
+              "corrupt": len(bad)}
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -108,8 +148,9 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
                    dynamic_ncols=True, file=sys.stderr)
         bar.set_postfix(failed=0)
     # a pool costs seconds of start-up (spawned workers import the solvers): not for one run
-    ex = make_executor(min(workers, max(len(todo), 1)), dask)
+    ex = dask_ex or make_executor(min(workers, max(len(todo), 1)))
     t0 = time.perf_counter()
+    aborted = False
     try:
         tasks = [(s.run_id, (run_fn, s.to_dict(), time_limit, context)) for s in todo]
         for rid, res in ex.map_unordered(execute_run, tasks):
@@ -125,8 +166,12 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(failed=counts["failed"], unstable=counts["unstable"])
+    except BaseException:
+        aborted = True
+        raise
     finally:
-        ex.close()
+        if ex is not dask_ex:
+            ex.close(abort=aborted)
         if bar is not None:
             bar.close()
         if counts["lost"]:
@@ -136,6 +181,8 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
         meta["finished"] = utc_now()
         meta["counts"] = counts
         meta["elapsed_s"] = time.perf_counter() - t0
+        if aborted:
+            meta["interrupted"] = True
         store.write_metadata(meta)
     finished = {}
     for kind in sorted({s["study.kind"] for s in sweep.scenes}):

@@ -10,15 +10,37 @@ Three back ends with one interface, ``executor.map_unordered(func, items)`` -> i
 
 The function must be picklable (a module-level function) and must not raise: the runner
 wraps the user's run function so that every failure comes back as a result row.
+
+Stopping: ``executor.close(abort=True)`` (the sweep was interrupted: Ctrl-C or SIGTERM)
+cancels what has not started and ends the pool's worker processes at once (terminate, then
+kill); each pool worker also watches its parent and exits when the parent is gone (a SIGKILL
+of the sweep leaves no worker behind, and with the workers gone multiprocessing's resource
+tracker exits too). A Dask scheduler address is parsed and connected to, with a timeout of
+:data:`DASK_CONNECT_TIMEOUT` seconds, when the executor is made: before anything is written.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing as mp
+import os
+import re
+import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 
-__all__ = ["SerialExecutor", "PoolExecutor", "DaskExecutor", "make_executor", "WorkerLost"]
+from heatsim.errors import ParameterError
+
+__all__ = ["SerialExecutor", "PoolExecutor", "DaskExecutor", "make_executor", "WorkerLost",
+           "DASK_CONNECT_TIMEOUT", "parse_dask_address", "connect_dask"]
+
+#: seconds to wait for a Dask scheduler to answer
+DASK_CONNECT_TIMEOUT = 10.0
+#: seconds between a pool worker's checks that its parent is alive
+PARENT_POLL = 0.5
+
+_ADDRESS = re.compile(r"^(?:(?P<scheme>tcp|tls|ws|wss|ucx)://)?"
+                      r"(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(?P<port>\d{1,5})$")
 
 
 class WorkerLost(RuntimeError):
@@ -34,8 +56,19 @@ class SerialExecutor:
         for key, arg in items:
             yield key, func(arg)
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         pass
+
+
+def _watch_parent(parent: int) -> None:
+    """Pool worker initializer: exit when the parent process is gone (reparented)."""
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="heatsim-parent-watch", daemon=True).start()
 
 
 class PoolExecutor:
@@ -46,9 +79,13 @@ class PoolExecutor:
     def __init__(self, workers: int):
         self.workers = int(workers)
         self._pool: cf.ProcessPoolExecutor | None = None
+        self._before: set[int] = set()
 
     def map_unordered(self, func: Callable, items: Iterable[tuple[str, object]]) -> Iterator:
-        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"))
+        self._before = {p.pid for p in mp.active_children()}
+        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"),
+                                            initializer=_watch_parent,
+                                            initargs=(os.getpid(),))
         futures = {self._pool.submit(func, arg): key for key, arg in items}
         try:
             for fut in cf.as_completed(futures):
@@ -61,10 +98,50 @@ class PoolExecutor:
             for fut in futures:
                 fut.cancel()
 
-    def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+    def close(self, abort: bool = False) -> None:
+        """Shut the pool down: wait for the workers (normal end), or, with ``abort``, end
+        them at once (the worker processes this pool started: terminate, then kill)."""
+        if self._pool is None:
+            return
+        pool, self._pool = self._pool, None
+        if not abort:
+            pool.shutdown(wait=True, cancel_futures=True)
+            return
+        workers = [p for p in mp.active_children() if p.pid not in self._before]
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in workers:
+            p.terminate()
+        deadline = time.monotonic() + 5.0
+        for p in workers:
+            p.join(max(0.0, deadline - time.monotonic()))
+            if p.is_alive():
+                p.kill()
+                p.join(1.0)
+        pool.shutdown(wait=True)
+
+
+def parse_dask_address(address: str) -> str:
+    """``address`` if it reads as a scheduler address (``tcp://host:port``, ``host:port``,
+    ``tls://...``), else a ParameterError naming it."""
+    m = _ADDRESS.match(address.strip()) if isinstance(address, str) else None
+    if m is None or not 0 < int(m["port"]) < 65536:
+        raise ParameterError(f"--dask must be a scheduler address such as "
+                             f"tcp://host:8786, got {address!r}")
+    return address.strip()
+
+
+def connect_dask(address: str, timeout: float | None = None):
+    """A ``distributed.Client`` connected to ``address`` within ``timeout`` seconds (default
+    :data:`DASK_CONNECT_TIMEOUT`); ParameterError naming the address when none answers."""
+    from distributed import Client
+
+    address = parse_dask_address(address)
+    timeout = DASK_CONNECT_TIMEOUT if timeout is None else timeout
+    try:
+        return Client(address, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ParameterError(f"--dask {address}: no Dask scheduler answered within "
+                             f"{timeout:g} s ({type(exc).__name__}: {exc})") from None
 
 
 class DaskExecutor:
@@ -73,10 +150,8 @@ class DaskExecutor:
     name = "dask"
 
     def __init__(self, address):
-        from distributed import Client
-
         self._own = not hasattr(address, "submit")
-        self.client = Client(address) if self._own else address
+        self.client = connect_dask(address) if self._own else address
 
     def map_unordered(self, func: Callable, items: Iterable[tuple[str, object]]) -> Iterator:
         from distributed import as_completed
@@ -96,7 +171,7 @@ class DaskExecutor:
             for _, f in futures.values():
                 f.cancel()
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         if self._own:
             self.client.close()
 

@@ -19,7 +19,12 @@ A sweep file (TOML)::
     grid = {"model.damping" = [1, 10]}
 
 Values are in the base scene's units. Every expanded scene is validated before anything runs;
-runs that resolve to the same scene (same run id) are kept once.
+runs that resolve to the same scene (same run id) are kept once. The number of grid points is
+computed before anything is expanded (:func:`count_axis`) and a grid above ``max_points``
+(default :data:`MAX_GRID_POINTS`; ``heatsim sweep --max-points N`` raises it) is refused,
+so that ``num = 1e12`` or ``step = 1e-300`` is one line of error, not a machine out of memory.
+The sweep's name names its results folder: a plain file-name component
+(experiments.paths.check_name).
 """
 
 from __future__ import annotations
@@ -36,10 +41,16 @@ from pathlib import Path
 import numpy as np
 
 from experiments.errors import SceneError
+from experiments.paths import check_name
 from experiments.scene.scene import Scene, load_scene, read_toml
 from experiments.scene.schema import SCHEMA, unknown_key_message
 
-__all__ = ["Sweep", "load_sweep", "expand_axis", "expand_grid", "file_hash"]
+__all__ = ["Sweep", "load_sweep", "expand_axis", "expand_grid", "file_hash", "count_axis",
+           "MAX_GRID_POINTS"]
+
+#: the largest grid a sweep expands without ``max_points`` raised (expansion and validation
+#: cost about 0.7 ms per point; the largest shipped sweep has 88)
+MAX_GRID_POINTS = 10_000
 
 _SWEEP_KEYS = ("name", "description", "scene", "mode", "set", "grid", "variant", "extra",
                "quick")
@@ -57,6 +68,9 @@ class Sweep:
     base: str = ""
     hash: str = ""
     quick: bool = False
+    #: "sweep" (results/<name>/), "scene" (one scene: results/scenes/<name>/) or
+    #: "calibration" (heatsim calibrate: <calibration folder>/<name>/)
+    kind: str = "sweep"
 
     @property
     def run_ids(self) -> list[str]:
@@ -67,7 +81,7 @@ class Sweep:
         """The sweep of one scene (``heatsim run``, and each shipped scene of ``reproduce``):
         named after the scene, hashed over its file."""
         return cls(scene.name, (scene,), {}, scene.source, scene.source,
-                   file_hash(scene.source), scene.quick)
+                   file_hash(scene.source), scene.quick, kind="scene")
 
 
 def file_hash(*paths) -> str:
@@ -82,12 +96,20 @@ def file_hash(*paths) -> str:
 def _flatten_keys(table: Mapping, where: str, prefix: str = "") -> dict:
     """Flatten nested grid/set tables to dotted keys; range tables are leaves."""
     out = {}
+
+    def merge(part: dict) -> None:
+        twice = sorted(set(part) & set(out))
+        if twice:
+            raise SceneError(f"{where}{twice[0]} is given twice (as a quoted dotted key and "
+                             "inside its table); give it once")
+        out.update(part)
+
     for k, v in table.items():
         key = prefix + k
         if key in SCHEMA:
-            out[key] = v
+            merge({key: v})
         elif isinstance(v, Mapping) and not (set(v) <= _RANGE_KEYS and "start" in v):
-            out.update(_flatten_keys(v, where, key + "."))
+            merge(_flatten_keys(v, where, key + "."))
         else:
             raise SceneError(unknown_key_message(key, where))
     return out
@@ -100,12 +122,23 @@ def _override_list(spec, where: str) -> list[dict]:
     return [_flatten_keys(t, f"{where}[{i}]: ") for i, t in enumerate(spec)]
 
 
-def expand_axis(key: str, spec, where: str = "") -> list:
-    """A list stays a list; a range table {start, stop, num | step [, log]} is expanded."""
+def count_axis(key: str, spec, where: str = "") -> float:
+    """The number of values of an axis, computed without expanding it (a float: a range may
+    hold more values than an integer should be made of); checks the range table."""
     if isinstance(spec, list):
         if not spec:
             raise SceneError(f"{where}grid.{key} must not be empty")
-        return list(spec)
+        return float(len(spec))
+    _check_range(key, spec, where)
+    if "num" in spec:
+        return float(spec["num"])
+    start, stop, step = spec["start"], spec["stop"], spec["step"]
+    n = (stop - start) / step
+    return math.floor(n + 1e-9) + 1.0 if math.isfinite(n) else math.inf
+
+
+def _check_range(key: str, spec, where: str) -> None:
+    """A range table {start, stop, num | step [, log]} with finite numbers."""
     if not isinstance(spec, Mapping):
         raise SceneError(f"{where}grid.{key} must be a list or a range table "
                          f"{{start, stop, num | step}}, got {spec!r}")
@@ -113,34 +146,47 @@ def expand_axis(key: str, spec, where: str = "") -> list:
     if extra:
         raise SceneError(f"{where}grid.{key}: unknown range key '{sorted(extra)[0]}' "
                          f"(allowed: start, stop, num, step, log)")
-    try:
-        start, stop = spec["start"], spec["stop"]
-    except KeyError as exc:
-        raise SceneError(f"{where}grid.{key}: a range needs start and stop") from exc
-    nums = (start, stop) + tuple(spec[k] for k in ("num", "step") if k in spec)
-    if not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-               for x in nums):
-        raise SceneError(f"{where}grid.{key}: start, stop, num, step must be finite numbers, "
-                         f"got {dict(spec)!r}")
+    if "start" not in spec or "stop" not in spec:
+        raise SceneError(f"{where}grid.{key}: a range needs start and stop")
+    nums = (spec["start"], spec["stop"]) + tuple(spec[k] for k in ("num", "step") if k in spec)
+    if not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+               and abs(x) <= 1e100 and math.isfinite(x) for x in nums):
+        raise SceneError(f"{where}grid.{key}: start, stop, num, step must be finite numbers "
+                         f"of magnitude at most 1e100, got {dict(spec)!r}")
     if ("num" in spec) == ("step" in spec):
         raise SceneError(f"{where}grid.{key}: give exactly one of num or step")
     if "num" in spec:
         num = spec["num"]
         if not isinstance(num, int) or num < 1:
             raise SceneError(f"{where}grid.{key}.num must be an integer >= 1, got {num!r}")
+        if spec.get("log", False) and (spec["start"] <= 0 or spec["stop"] <= 0):
+            raise SceneError(f"{where}grid.{key}: log range needs start, stop > 0")
+    else:
+        step = spec["step"]
+        if step == 0 or (spec["stop"] - spec["start"]) * step < 0:
+            raise SceneError(f"{where}grid.{key}.step must be non-zero and point from start "
+                             f"to stop, got {step!r}")
+
+
+def expand_axis(key: str, spec, where: str = "", max_values: float = math.inf) -> list:
+    """A list stays a list; a range table {start, stop, num | step [, log]} is expanded
+    (refused when it holds more than ``max_values`` values)."""
+    n = count_axis(key, spec, where)
+    if n > max_values:
+        raise SceneError(f"{where}grid.{key} holds {n:.4g} values, more than the "
+                         f"{max_values:.0f} grid points allowed (--max-points N raises it)")
+    if isinstance(spec, list):
+        return list(spec)
+    start, stop = spec["start"], spec["stop"]
+    if "num" in spec:
+        num = spec["num"]
         if spec.get("log", False):
-            if start <= 0 or stop <= 0:
-                raise SceneError(f"{where}grid.{key}: log range needs start, stop > 0")
             vals = np.geomspace(start, stop, num)
         else:
             vals = np.linspace(start, stop, num)
         return [float(x) for x in vals]
     step = spec["step"]
-    if step == 0 or (stop - start) * step < 0:
-        raise SceneError(f"{where}grid.{key}.step must be non-zero and point from start to "
-                         f"stop, got {step!r}")
-    n = int(math.floor((stop - start) / step + 1e-9)) + 1
-    vals = [start + i * step for i in range(n)]
+    vals = [start + i * step for i in range(int(n))]
     if all(isinstance(x, int) for x in (start, stop, step)):
         return [int(x) for x in vals]
     return [float(x) for x in vals]
@@ -162,12 +208,17 @@ def expand_grid(axes: Mapping[str, list], mode: str = "product") -> list[dict]:
     return [dict(zip(keys, vals, strict=True)) for vals in prod]
 
 
-def load_sweep(path: str | os.PathLike, quick: bool = False) -> Sweep:
-    """Read, expand and validate a sweep; every scene is validated before returning."""
+def load_sweep(path: str | os.PathLike, quick: bool = False,
+               max_points: int = MAX_GRID_POINTS) -> Sweep:
+    """Read, expand and validate a sweep; every scene is validated before returning.
+
+    ``max_points``: the most grid points expanded (variants x grid + extra runs); a larger
+    sweep is a SceneError stating its size, found before anything is expanded.
+    """
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"sweep file not found: {path}")
-    data = read_toml(path)
+    data = read_toml(path, "sweep file")
     where = f"{path}: "
     for k in data:
         if k not in _SWEEP_KEYS:
@@ -199,8 +250,17 @@ def load_sweep(path: str | os.PathLike, quick: bool = False) -> Sweep:
         grid.update(q_grid)
         variants = q_variants if "variant" in qt else variants
         extra = q_extra if "extra" in qt else extra
+    counts = {k: count_axis(k, v, where) for k, v in grid.items()}
+    n_points = float(len(variants)) * (math.prod(counts.values()) if mode == "product"
+                                       else max(counts.values(), default=1.0)) + len(extra)
+    if n_points > max_points:
+        sizes = " x ".join(f"{k}: {n:.4g}" for k, n in counts.items())
+        raise SceneError(f"{where}the sweep has {n_points:.4g} grid points ({len(variants)} "
+                         f"variant(s) x {sizes or 'no axis'}, + {len(extra)} extra), more "
+                         f"than the {max_points} allowed (--max-points N raises it)")
     axes = {k: expand_axis(k, v, where) for k, v in grid.items()}
     name = data.get("name", path.stem)
+    check_name(name, f"{where}sweep name", reserved=True)
     scenes: list[Scene] = []
     seen: set[str] = set()
     points = [{**var, **pt} for var in variants for pt in expand_grid(axes, mode)] + extra

@@ -72,6 +72,11 @@ def stable_time_step(m, gamma, K, free: np.ndarray, integrator: str = "forward_e
     k = int(np.argmin(b))
     dt, node, which = float(b[k]), int(idx[k]), "mechanics"
     if not dt > 0:
+        if g_[node] > 0:  # the bound underflowed: m too small against gamma and K
+            raise ParameterError(
+                f"mass: node {node} has m={m_[node]:.6g} kg, gamma={g_[node]:.6g}, "
+                f"K={K_[node]:.6g}; its stable time step underflows to 0 (docs/MODEL.md §5); "
+                "allowed: a mass that keeps m / gamma and m / K representable (> 1e-300 s)")
         raise ParameterError(
             f"damping: node {node} has m={m_[node]:.6g}, gamma={g_[node]:.6g}, "
             f"K={K_[node]:.6g}; {integrator} is unstable for every dt with gamma = 0 "

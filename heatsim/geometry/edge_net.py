@@ -17,7 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from heatsim.errors import MeshError
+from heatsim.errors import MeshError, ParameterError
 
 __all__ = ["EdgeNet", "COINCIDENT_TOL", "as_points", "check_coincident", "readonly"]
 
@@ -43,7 +43,12 @@ def as_points(points) -> np.ndarray:
 
 def check_coincident(P: np.ndarray) -> None:
     """MeshError naming two nodes closer than ``COINCIDENT_TOL`` of the bounding-box diagonal."""
-    diag = float(np.linalg.norm(P.max(axis=0) - P.min(axis=0)))
+    span = P.max(axis=0) - P.min(axis=0)
+    with np.errstate(over="ignore"):
+        diag = float(np.linalg.norm(span))
+    if not np.isfinite(diag):
+        raise MeshError(f"coordinates too large: the bounding box spans {span.tolist()}, "
+                        "whose diagonal overflows a double; scale the mesh")
     if diag == 0.0:
         if P.shape[0] > 1:
             raise MeshError("nodes 0 and 1 are coincident (all nodes at one point)")
@@ -137,4 +142,15 @@ class EdgeNet:
     def nearest_node(self, x) -> int:
         """The node nearest the point ``x`` (3,) in the rest configuration."""
         x = np.asarray(x, dtype=np.float64).reshape(3)
-        return int(np.argmin(np.linalg.norm(self.points - x, axis=1)))
+        if not np.all(np.isfinite(x)):
+            raise ParameterError(f"point: must be 3 finite coordinates; got {x.tolist()}")
+        P = self.points
+        with np.errstate(over="ignore", invalid="ignore"):
+            d = P - x
+            d2 = np.einsum("ij,ij->i", d, d)
+        if np.all(np.isfinite(d2)):
+            return int(np.argmin(d2))
+        # a point so far that |P - x|^2 overflows: minimise |P|^2 - 2 P.x (|x|^2 dropped),
+        # divided by s = max |x_k| so that nothing overflows
+        s = float(np.max(np.abs(x)))
+        return int(np.argmin(np.einsum("ij,ij->i", P, P) / s - 2.0 * (P @ (x / s))))

@@ -96,6 +96,10 @@ class ModelParameters:
     def __post_init__(self):
         s = object.__setattr__
         s(self, "mass", _check_positive("mass", self.mass))
+        tiny, m_min = float(np.finfo(np.float64).tiny), float(np.min(self.mass))
+        if m_min < tiny:  # subnormal: 1/m overflows (the step divides by m)
+            raise ParameterError(f"mass: allowed range [{tiny:.4g}, inf) (a subnormal mass has "
+                                 f"no finite 1/m, docs/MODEL.md §5); got {m_min!r}")
         s(self, "damping", _check_positive("damping", self.damping, allow_zero=True))
         k = _check_positive("conductivity", self.conductivity)
         if isinstance(k, np.ndarray) and k.min() < 1e-6 * k.max():
