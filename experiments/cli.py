@@ -16,7 +16,7 @@ import warnings
 from pathlib import Path
 
 from experiments.catalogue import FIGURES_DIR, REPO_ROOT, SHIPPED_SCENES, SHIPPED_SWEEPS
-from experiments.errors import CorruptFileWarning, RunFailed, SceneWarning
+from experiments.errors import RunFailed, SceneWarning
 from experiments.interrupt import Terminated, terminate_as_interrupt
 from experiments.paths import check_out_dir, inside, results_dir_of
 from experiments.run.context import RunContext
@@ -353,7 +353,7 @@ _INTERRUPTED = {
 }
 
 #: warnings the command prints as one line ("heatsim: warning: ...")
-_ONE_LINE_WARNINGS = (SceneWarning, CorruptFileWarning)
+_ONE_LINE_WARNINGS = (SceneWarning,)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from heatsim.errors import HeatsimError, ParameterError
 
-__all__ = ["SceneError", "RunFailed", "StorageError", "SceneWarning", "CorruptFileWarning"]
+__all__ = ["SceneError", "RunFailed", "StorageError", "SceneWarning"]
 
 
 class SceneError(ParameterError):
@@ -30,8 +30,3 @@ class StorageError(HeatsimError, OSError):
 
 class SceneWarning(UserWarning):
     """A scene that is valid but probably not what was meant (say, an empty scene file)."""
-
-
-class CorruptFileWarning(UserWarning):
-    """A stored file (run record, fields file, FEM cache entry) failed to read or verify; it
-    was moved aside into a ``corrupt/`` folder and is computed again."""

@@ -8,9 +8,10 @@ scipy and scikit-fem), so that a change to the solver never reads an old result.
 ``<cache>/<key>.npz`` (the :class:`reference_fem.FEMResult` arrays, its scalars and ``info``
 as JSON, and the warnings the solve emitted, which a hit emits again), written atomically. A
 file that does not read back as a consistent FEMResult (truncated, garbage, arrays of the
-wrong shape or not finite) is reported (:class:`experiments.errors.CorruptFileWarning`),
-moved into ``<cache>/corrupt/`` with a UTC time stamp and counts as a miss: the solve is
-redone and the entry written again. Failed solves are not cached.
+wrong shape or not finite) is reported on stderr (one line, ``heatsim: FEM cache entry ...``:
+not a warning, which the solves' callers often silence), moved into ``<cache>/corrupt/`` with
+a UTC time stamp and counts as a miss: the solve is redone and the entry written again.
+Failed solves are not cached.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import importlib
 import importlib.util
 import json
 import os
+import sys
 import warnings
 from functools import lru_cache
 from importlib import metadata as _md
@@ -29,7 +31,6 @@ from pathlib import Path
 import numpy as np
 
 from experiments.atomic import atomic_save_npz, json_default
-from experiments.errors import CorruptFileWarning
 from experiments.paths import check_name, inside
 
 __all__ = ["code_digest", "problem_key", "load_solve", "save_solve"]
@@ -115,9 +116,9 @@ def load_solve(cache_dir, key: str):
         res = FEMResult(**arrays, **{k: meta[k] for k in _SCALARS}, info=meta["info"])
     except Exception as exc:  # noqa: BLE001 - any failure to read back is a corrupt entry
         moved = _set_aside(path)
-        warnings.warn(f"FEM cache entry {path} is unreadable ({type(exc).__name__}: "
-                      f"{' '.join(str(exc).split())[:200]}); moved to {moved}, solving again",
-                      CorruptFileWarning, stacklevel=2)
+        print(f"heatsim: FEM cache entry {path} is unreadable ({type(exc).__name__}: "
+              f"{' '.join(str(exc).split())[:200]}); moved to {moved}, solving again",
+              file=sys.stderr)
         return None
     for module, qualname, message in meta["warnings"]:
         warnings.warn(message, _warning_class(module, qualname), stacklevel=2)

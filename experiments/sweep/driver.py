@@ -93,6 +93,7 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
     time_limit = check_time_limit(time_limit, "time_limit")
     run_fn = run_fn or run_scene
     store = ResultStore(out)
+    _check_owner(store, sweep)  # before the lock too: a refused folder is not touched
     dask_ex = DaskExecutor(dask) if dask is not None else None  # connect before any write
     try:
         with store.locked(), terminate_as_interrupt():
