@@ -6,8 +6,10 @@ files are written: PNG and PDF side by side, each carrying its provenance (scene
 ids, result files) in its own metadata, plus a sidecar ``<name>.json``. A figure is written
 whole or not at all (:func:`save`): the three files go to temporary files first, the old
 sidecar is removed, then PNG, PDF and the sidecar are moved into place; the sidecar comes last
-and is what marks a figure as drawn (paper_figures.figure_index), so a kill at any moment
-leaves the old figure, or no figure, never a PNG without its PDF and sidecar. Files get the
+and is what marks a figure as drawn (paper_figures.figure_index). Interrupted (Ctrl-C,
+SIGTERM) at any moment, the old figure stays whole, or no file of the figure stays, never a
+PNG without its PDF and sidecar; a SIGKILL between two of the moves (microseconds) can leave
+the new PNG without a sidecar, which does not count as drawn. Files get the
 permissions ``open`` gives (the umask), and each path must lie inside the figure folder.
 
 Also here: the 3-D surface primitive used by Fig. 3, Fig. 4 and the error maps
@@ -320,10 +322,17 @@ def save(fig, out_dir, name: str, provenance: dict, caption: str = "") -> list[P
             fh.write(json.dumps(record, indent=1, sort_keys=True, default=str) + "\n")
             fh.flush()
             os.fsync(fh.fileno())
-        side.unlink(missing_ok=True)  # from here on the old figure no longer counts as drawn
-        os.replace(tmp[png], png)
-        os.replace(tmp[pdf], pdf)
-        os.replace(tmp[side], side)  # last: the figure is drawn
+        moved = []
+        try:
+            side.unlink(missing_ok=True)  # from here on the old figure is not drawn
+            for p in (png, pdf, side):  # the sidecar last: then the figure is drawn
+                os.replace(tmp[p], p)
+                moved.append(p)
+        except BaseException:  # interrupted between the moves: no part of a figure stays
+            if len(moved) < 3:
+                for p in moved:
+                    p.unlink(missing_ok=True)
+            raise
     finally:
         plt.close(fig)
         for t in tmp.values():

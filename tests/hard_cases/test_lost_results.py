@@ -276,8 +276,7 @@ def _synthetic(tmp_path):
 def test_figure_is_written_whole_or_not_at_all(stage, tmp_path, monkeypatch):
     """SIGTERM during `figures` left a PNG without its PDF and JSON. A figure's files go to
     temporary files and are moved in with the sidecar last; an interruption at any stage
-    leaves no figure file of the new drawing without the others, no temporary file, and a
-    figure the index no longer lists (or the old one whole)."""
+    leaves each figure whole (all three files) or absent, and no temporary file."""
     from paper_figures import draw_all, figure_index, style
 
     results, out = _synthetic(tmp_path), tmp_path / "figs"
@@ -311,10 +310,9 @@ def test_figure_is_written_whole_or_not_at_all(stage, tmp_path, monkeypatch):
         draw_all(results, out, strict=False, only=["heatmap"])
     names = sorted(p.name for p in out.iterdir())
     assert not [n for n in names if n.endswith(".tmp")], names
-    stems = {n.rsplit(".", 1)[0] for n in names}
-    for stem in stems:  # every figure present is whole: png, pdf and its sidecar
-        assert {f"{stem}.png", f"{stem}.pdf", f"{stem}.json"} <= set(names) or \
-            f"{stem}.json" not in names, names
+    for stem in {n.rsplit(".", 1)[0] for n in names}:  # all three files, or none
+        parts = {f"{stem}.png", f"{stem}.pdf", f"{stem}.json"} & set(names)
+        assert len(parts) in (0, 3), names
     assert figure_index(out) == []  # nothing counts as drawn
     monkeypatch.undo()
     draw_all(results, out, strict=False, only=["heatmap"])

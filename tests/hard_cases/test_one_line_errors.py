@@ -55,7 +55,8 @@ def test_binary_or_utf16_input_file_exits_two_with_one_line(kind, encoding, tmp_
     assert main(cmd) == 2
     line = one_line_error(capsys)
     assert str(bad) in line, line
-    assert ("UTF" in line or "binary" in line), line
+    said = line.replace(str(bad), "")  # (the test's folder name holds "binary")
+    assert "UTF" in said or "binary" in said, line
     assert tree(tmp_path) == before
 
 
