@@ -15,12 +15,14 @@ import time
 import numpy as np
 import pandas as pd
 
+from reference_fem.assembler import ElasticityAssembler
 from reference_fem.convergence import REFERENCE
 from reference_fem.linear import AUTO_DIRECT_MAX_DOFS, linear_stiffness, solve_constrained
 from reference_fem.loads import ForceLoad, boundary_conditions, vector_basis
-from reference_fem.materials import ElasticityAssembler, Material
+from reference_fem.materials import Material
+from reference_fem.newton import TangentSystem
 from reference_fem.solid import radial_solid
-from reference_fem.svk import _Linear, solve_svk
+from reference_fem.svk import solve_svk
 
 __all__ = ["run_fem_bench", "BENCH_FORCE", "BENCH_MATERIAL"]
 
@@ -61,7 +63,7 @@ def _case(level: int, n_layers: int, order: int, repeats: int) -> dict:
     def newton_iteration():
         kin = asm.kinematics(u)
         R = asm.internal_force(kin) - bc.f_ext
-        lin = _Linear(asm.tangent(kin), free, "auto", basis)
+        lin = TangentSystem(asm.tangent(kin), free, "auto", basis)
         return lin.solve(-R[free])
 
     t_newton = _median_time(newton_iteration, repeats)
