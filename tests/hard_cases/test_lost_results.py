@@ -61,6 +61,37 @@ def test_a_scene_and_a_sweep_of_the_same_name_keep_separate_results(tmp_path, mo
     assert tree(tmp_path / "results") == before
 
 
+def test_every_shipped_scene_and_sweep_is_found_where_reproduce_writes_it(tmp_path):
+    """The one lookup: reproduce writes each shipped sweep and single scene of the catalogue
+    to experiments.paths.results_dir_of (scenes under results/scenes/), and the figures
+    (paper_figures.resultset.locate, result_dirs, its twin: paper_figures imports no
+    experiments) and the report find each there, for scenes and sweeps added later too."""
+    from experiments.paths import RESERVED_NAMES, SCENES_DIR, results_dir_of
+    from experiments.report import write_report
+    from experiments.reproduce import shipped_studies
+    from paper_figures import resultset
+
+    assert resultset.SCENES_DIR == SCENES_DIR
+    assert resultset._NOT_SETS <= RESERVED_NAMES
+    root = tmp_path / "results"
+    studies = shipped_studies(quick=True)
+    assert {s.kind for s in studies} == {"sweep", "scene"}
+    dirs = {}
+    for sw in studies:
+        d = results_dir_of(root, sw.name, sw.kind)
+        assert d == (root / SCENES_DIR / sw.name if sw.kind == "scene" else root / sw.name)
+        d.mkdir(parents=True)
+        (d / "runs.csv").write_text("run_id,status\n0123456789abcdef,ok\n")
+        dirs[sw.name] = d
+    for name, d in dirs.items():
+        assert resultset.locate(root, name) == d, name
+    assert sorted(resultset.result_dirs(root)) == sorted(dirs.values())
+    report = write_report(root).read_text()
+    for sw in studies:
+        if sw.kind == "scene":
+            assert f"## {SCENES_DIR}/{sw.name}\n" in report, sw.name
+
+
 _HOLDER = """
 import sys, time
 sys.path.insert(0, {repo!r})
