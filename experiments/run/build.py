@@ -2,6 +2,10 @@
 
 This is the one place that knows both the scene keys (docs/SCENES.md) and the library APIs
 (docs/CONTRACT.md); every function takes the Scene and returns library objects.
+
+Length: the one translation of scene keys into library objects (mesh, supports, contact,
+parameters, protocol, solid, and the preflight that builds them cheaply); splitting it would
+spread the knowledge of the keys over several modules.
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ import numpy as np
 
 from experiments.calibration.records import calibrated_parameters, load_calibration
 from experiments.errors import SceneError
+from experiments.inputs import check_surface_size
 from experiments.run.context import current
 from experiments.scene.scene import Scene
 from experiments.scene.schema import AUTO
@@ -66,7 +71,7 @@ def surface_file(scene: Scene) -> Path:
     path = (base / given).resolve()
     if not path.is_file():
         raise SceneError(f"{where}geometry.file = {given!r}: no such file {path}")
-    return path
+    return check_surface_size(path, f"{where}geometry.file")
 
 
 def _file_mesh(scene: Scene):

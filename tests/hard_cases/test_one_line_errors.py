@@ -75,6 +75,27 @@ def test_dev_zero_or_a_huge_file_as_a_scene_exits_two_without_reading_it_all(tmp
     assert not (tmp_path / "o").exists()
 
 
+def test_huge_or_special_surface_file_exits_two_without_reading_it(tmp_path, capsys):
+    """A scene's geometry.file (read by meshio, not capped by the 4 MiB of text inputs) of
+    600 MiB (a sparse file: no disk used) or /dev/zero is refused before meshio reads it."""
+    from experiments.catalogue import SHIPPED_SCENES
+
+    big = tmp_path / "big.stl"
+    with open(big, "wb") as fh:
+        fh.truncate(600 * 2**20)
+    for target, said in ((big, "larger than the 512 MiB"), ("/dev/zero", "no such file")):
+        scene = (SHIPPED_SCENES / "validation_kidney.toml").read_text().replace(
+            "../meshes/kidney.stl", str(target))
+        (tmp_path / "s.toml").write_text(scene)
+        t0 = time.perf_counter()
+        assert main(["run", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o"),
+                     "--no-progress"]) == 2
+        assert time.perf_counter() - t0 < 30
+        line = one_line_error(capsys)
+        assert "geometry.file" in line and said in line, line
+    assert not (tmp_path / "o").exists()
+
+
 GRIDS = {
     "num_1e12": '"model.damping" = {start = 1.0, stop = 2.0, num = 1000000000000}',
     "step_1e-300": '"model.damping" = {start = 1.0, stop = 2.0, step = 1e-300}',
