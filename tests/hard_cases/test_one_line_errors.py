@@ -92,7 +92,8 @@ def test_huge_or_special_surface_file_exits_two_without_reading_it(tmp_path, cap
                      "--no-progress"]) == 2
         assert time.perf_counter() - t0 < 30
         line = one_line_error(capsys)
-        assert "geometry.file" in line and said in line, line
+        assert "geometry.file" in line, line
+        assert said in line, line
     assert not (tmp_path / "o").exists()
 
 
