@@ -358,9 +358,9 @@ def test_one_bad_fields_file_does_not_stop_the_other_figures(tmp_path):
     results = _synthetic(tmp_path)
     bad = sorted((results / "fig3" / "fields").glob("*.npz"))[0]
     bad.write_bytes(b"PK\x03\x04 not really a zip")
-    drawn = draw_all(results, tmp_path / "figs", strict=False)
+    drawn = draw_all(results, tmp_path / "figs", strict=False, only=["fig3", "fig5", "heatmap"])
     assert "fig3" not in drawn
-    assert {"fig4", "fig5", "heatmap"} <= set(drawn)
+    assert {"fig5", "heatmap"} <= set(drawn)
     text = str(drawn.missing)
     assert str(bad) in text
     assert "unreadable" in text

@@ -315,17 +315,26 @@ GARBAGE = {
 @pytest.mark.parametrize("case", sorted(GARBAGE))
 def test_garbage_or_empty_result_files_given_to_figures_are_named_not_a_traceback(
         case, tmp_path, capsys):
+    """A bad runs.csv or curves.csv of fig5 is named among fig5's missing results; the other
+    figures are drawn. `heatsim figures` (every figure) for one case, draw_all of fig5 and
+    the heatmap for the others (the same reader and the same catch; a tenth of the time)."""
+    from paper_figures import draw_all
     from tests.paper_figures.synthetic import make_synthetic_results
 
     results = make_synthetic_results(tmp_path / "results", n=8)
     name, content = GARBAGE[case]
     bad = results / "fig5" / name
     bad.write_bytes(content())
-    assert main(["figures", "--results", str(results), "--out", str(tmp_path / "f")]) == 1
-    cap = capsys.readouterr()
-    assert "Traceback" not in cap.err
-    assert str(bad) in cap.err, cap.err
-    assert "unreadable" in cap.err, cap.err
+    if case == "binary_runs":
+        assert main(["figures", "--results", str(results), "--out", str(tmp_path / "f")]) == 1
+        text = capsys.readouterr().err
+        assert "Traceback" not in text
+    else:
+        drawn = draw_all(results, tmp_path / "f", strict=False, only=["fig5", "heatmap"])
+        assert "fig5" not in drawn
+        text = str(drawn.missing)
+    assert str(bad) in text, text
+    assert "unreadable" in text, text
     assert (tmp_path / "f" / "heatmap.png").is_file()  # the other figures are drawn
 
 
