@@ -26,6 +26,7 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from experiments.atomic import atomic_write_csv
 from experiments.catalogue import REPO_ROOT
+from experiments.paths import inside
 from heatsim.errors import MeshQualityWarning
 from heatsim.geometry.mesh import SurfaceMesh
 from heatsim.geometry.shapes import (
@@ -66,7 +67,7 @@ def write_csv_atomic(df: pd.DataFrame, name: str, out_dir: Path | None = None) -
     """Write ``<out_dir>/<name>.csv`` (default results/bench) with the atomic writer."""
     out = Path(out_dir or BENCH_DIR)
     out.mkdir(parents=True, exist_ok=True)
-    return atomic_write_csv(out / f"{name}.csv", df)
+    return atomic_write_csv(inside(out, f"{name}.csv"), df)
 
 
 def _rcm(mesh: SurfaceMesh) -> SurfaceMesh:
