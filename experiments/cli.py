@@ -115,8 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "stepping (heat solves x closures x mesh sizes, the paper's dense "
                        "Gaussian elimination), the fused kernel's scaling to 1e6 nodes, the "
                        "haptic loop, the active region, model.simulate against the fused kernel "
-                       "(simulate) and the FEM solves; one CSV per suite "
-                       "under results/bench/.")
+                       "(simulate) and the FEM solves; one CSV per suite under results/bench/.")
     _add_common(p)
     p.add_argument("--suite", action="append", choices=BENCH_SUITES,
                    help="run only this suite (repeatable; default: all)")
@@ -257,8 +256,7 @@ def _cmd_figures(args) -> int:
     return 1 if missing is not None or failed else 0
 
 
-BENCH_SUITES = ("model", "fem", "scaling", "dense_gauss", "haptic", "active_region",
-                "simulate")
+BENCH_SUITES = ("model", "fem", "scaling", "dense_gauss", "haptic", "active_region", "simulate")
 
 
 def _cmd_bench(args) -> int:
