@@ -32,8 +32,8 @@ except ImportError:  # pragma: no cover
     numba = njit = None
     prange = range
 
-__all__ = ["HAVE_NUMBA", "MAX_THREADS", "sources_key", "jit", "jit_inline", "jit_parallel", "jit_pair",
-           "jit_variant", "prange", "get_num_threads", "set_num_threads"]
+__all__ = ["HAVE_NUMBA", "MAX_THREADS", "sources_key", "jit", "jit_inline", "jit_parallel",
+           "jit_pair", "jit_variant", "prange", "get_num_threads", "set_num_threads"]
 
 HAVE_NUMBA = njit is not None
 #: threads of numba's pool (NUMBA_NUM_THREADS; default: the logical CPUs); 1 without numba

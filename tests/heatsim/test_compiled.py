@@ -49,7 +49,8 @@ def test_the_kernel_cache_is_keyed_by_every_compiled_source(tmp_path, monkeypatc
     (tmp_path / "b.py").write_text("y = 3\n")  # the callee changes, the caller does not
     after = _jit.sources_key(tmp_path)
     (tmp_path / "c.txt").write_text("not a source")
-    assert before != after and len(after) == 16
+    assert before != after
+    assert len(after) == 16
     assert _jit.sources_key(tmp_path) == after
     if _jit.HAVE_NUMBA and not __import__("os").environ.get("NUMBA_CACHE_DIR"):
         import numba
