@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from paper_figures import style
-from paper_figures.io import MissingResults
+from paper_figures.io import MissingResults, locate
 
 __all__ = ["FIGURES", "draw", "CHANGE_STYLE"]
 
@@ -35,13 +35,13 @@ FIGURES = {NAME: (
 #: colour of each change
 CHANGE_STYLE = {"stiffness": "#1f77b4", "cut": "#ff7f0e", "contact": "#2ca02c"}
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "out"
+DEFAULT_OUT = Path("paper_figures") / "out"  # relative to the current directory
 _FLOOR = 1e-3  # s: the axis floor (a time of 0 is drawn there, hatched)
 
 
 def draw(results_dir="results", out_dir=DEFAULT_OUT) -> list[Path]:
     """Draw ``invalidation.png/.pdf/.json`` from the invalidation summary."""
-    path = Path(results_dir) / "pareto_invalidation" / "invalidation_summary.csv"
+    path = locate(results_dir, "pareto_invalidation") / "invalidation_summary.csv"
     if not path.exists():
         raise MissingResults({NAME: [f"{path} (run experiments/sweeps/"
                                      "pareto_invalidation.toml)"]})

@@ -66,7 +66,7 @@ def _open(row) -> bool:
     return int(row.get("level", 0)) > 0
 
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "out"
+DEFAULT_OUT = Path("paper_figures") / "out"  # relative to the current directory
 
 
 def _panel(ax, s, xcol, ycol, fams, seen, legend):
