@@ -2,6 +2,10 @@
 
 This is the one place that knows both the scene keys (docs/SCENES.md) and the library APIs
 (docs/CONTRACT.md); every function takes the Scene and returns library objects.
+
+Length: the one translation of scene keys into library objects (mesh, supports, contact,
+parameters, protocol, solid, and the preflight that builds them cheaply); splitting it would
+spread the knowledge of the keys over several modules.
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ import numpy as np
 
 from experiments.calibration.records import calibrated_parameters, load_calibration
 from experiments.errors import SceneError
+from experiments.inputs import check_surface_size
 from experiments.run.context import current
 from experiments.scene.scene import Scene
 from experiments.scene.schema import AUTO
@@ -66,7 +71,7 @@ def surface_file(scene: Scene) -> Path:
     path = (base / given).resolve()
     if not path.is_file():
         raise SceneError(f"{where}geometry.file = {given!r}: no such file {path}")
-    return path
+    return check_surface_size(path, f"{where}geometry.file")
 
 
 def _file_mesh(scene: Scene):
@@ -351,16 +356,36 @@ def build_solid(scene: Scene, surf):
                 grading=scene["references.grading"])
 
 
+#: ModelParameters fields -> the scene key that sets each (messages name the scene key)
+_PARAMETER_KEYS = {"young": "material.E", "poisson": "material.nu", "mass": "model.mass",
+                   "damping": "model.damping", "conductivity": "model.conductivity",
+                   "capacity": "model.capacity", "T0": "model.T0",
+                   "K_c": "model.tether_stiffness", "contact_radius": "contact.radius",
+                   "thickness": "model.thickness", "spring_stiffness": "model.spring_stiffness",
+                   "T_sat": "model.saturation_T", "f_max": "model.saturation_f"}
+
+
+def _scene_names(message: str) -> str:
+    """A heatsim message ``young: ...`` as ``material.E (ModelParameters.young): ...``."""
+    head, sep, rest = message.partition(":")
+    key = _PARAMETER_KEYS.get(head.split("[")[0])
+    return f"{key} (ModelParameters.{head}){sep}{rest}" if key and sep else message
+
+
 def preflight(scene: Scene, pending: dict | None = None) -> None:
     """Build the mesh, supports, contact, parameters and protocol (cheap), so that scene
     errors only found against the mesh (contact in B, node ids) are bad input, not runs.
 
     ``pending`` : {calibration record name: closure} of records that a study run before this
     scene will write; a scene naming one is checked against its closure instead of the file.
+    The run's memory is estimated first (experiments.run.budget): a mesh beyond the machine
+    is refused before it is built.
     """
+    from experiments.run.budget import check_memory
     from heatsim.errors import HeatsimError
     from heatsim.geometry.surface import SurfaceMesh
 
+    check_memory(scene)
     name = scene["model.calibration"]
     record = None
     if name and name in (pending or {}):
@@ -378,7 +403,7 @@ def preflight(scene: Scene, pending: dict | None = None) -> None:
     except SceneError:
         raise
     except HeatsimError as exc:
-        raise SceneError(f"{scene.source or scene.name}: {exc}") from exc
+        raise SceneError(f"{scene.source or scene.name}: {_scene_names(str(exc))}") from exc
     if contact in set(supports.tolist()):
         raise SceneError(f"{scene.source or scene.name}: contact node {contact} is a support "
                          "node (docs/MODEL.md §6); change contact.* or supports.*")
