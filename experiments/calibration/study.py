@@ -140,7 +140,7 @@ def _pct(x) -> str:
     return "-" if x is None or not np.isfinite(x) else f"{100 * x:.1f} %"
 
 
-def preflight(scene) -> None:
+def preflight(scene, pending=None) -> None:
     """A calibratable closure, at least one fitted case, every case scene valid."""
     from experiments.run.build import preflight as build_preflight
     from experiments.run.references import check_path_keys
@@ -157,7 +157,7 @@ def preflight(scene) -> None:
     for case in cases:
         try:
             sc = case_scene(scene, case)
-            build_preflight(sc)
+            build_preflight(sc, pending)
             check_path_keys(sc)
         except SceneError as exc:
             raise SceneError(f"{where}load case {case.name!r}: {exc}") from exc

@@ -247,8 +247,12 @@ def _fields(scene, model, traj, mesh, contact, supports, snap_times) -> dict:
     return out
 
 
+def _scene_preflight(scene, pending=None) -> None:
+    """The references.* keys of the load path are consistent (check_path_keys)."""
+    check_path_keys(scene)
+
 
 #: the study of ``study.kind = "scene"``
-SCENE = Study("scene", simulate_scene, preflight=check_path_keys,
+SCENE = Study("scene", simulate_scene, preflight=_scene_preflight,
               doc="the surface model and the FEM references the scene asks for "
                   "(experiments.run.simulate)")

@@ -26,8 +26,9 @@ class Study:
     into metadata.json under ``study``;
     report : ``results_dir -> str`` or None: the study's Markdown section of REPORT.md, from
     its tables only ('' when they are missing);
-    preflight : ``Scene -> None`` or None: extra checks of a scene before anything runs
-    (raise SceneError);
+    preflight : ``(Scene, pending) -> None`` or None: extra checks of a scene before anything
+    runs (raise SceneError); ``pending`` is {calibration record: closure} of the records that
+    studies run earlier will write (pass it on to experiments.run.build.preflight);
     provides : ``Scene -> {record name: closure}`` or None: the calibration records a run
     writes (a sweep run after it may name them in model.calibration).
     """

@@ -43,7 +43,7 @@ def preflight_sweep(sweep: Sweep, pending: dict | None = None) -> None:
         preflight(sc, pending)
         study = study_kind(sc["study.kind"])
         if study.preflight is not None:
-            study.preflight(sc)
+            study.preflight(sc, pending)
 
 
 def pending_records(sweeps) -> dict:

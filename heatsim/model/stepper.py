@@ -72,7 +72,14 @@ class ReferenceStepper:
         if kin:
             P[c] = target
             V[c] = target_velocity
-            st.reaction = m.masses[c] * (V[c] - Vc_old) / dt + m.damping[c] * V[c] + g[c]
+            if closure.kinematic_contact:
+                # the contact is placed, not pushed: its node carries no internal force (T's
+                # g_c vanishes at its own target), so the reaction is the force that places it
+                # there, K_H u under displacement control (docs/MODEL.md §8.17)
+                st.reaction = np.array(force, dtype=float, copy=True)
+            else:
+                st.reaction = (m.masses[c] * (V[c] - Vc_old) / dt + m.damping[c] * V[c]
+                               + g[c])
             st.R[c] = 0.0
             st.v2[c] = float(V[c] @ V[c])
             if st.v2[c] > st.v2[st.imax]:

@@ -56,6 +56,24 @@ def test_every_shipped_scene_and_sweep_validates_and_builds():
         assert len(load_sweep(p, quick=True).scenes) >= 1
 
 
+@pytest.mark.parametrize("quick", [False, True])
+def test_reproduce_preflight_passes_on_an_empty_results_folder(quick, tmp_path):
+    """What `heatsim reproduce` checks before it runs anything: every shipped study, against a
+    results folder without calibration records (the calibration sweeps, run first, write them;
+    a study whose own preflight ignored them failed reproduce at once)."""
+    from experiments.reproduce import shipped_studies
+    from experiments.run.context import RunContext, active
+    from experiments.sweep.driver import pending_records, preflight_sweep
+
+    studies = shipped_studies(quick)
+    pending = pending_records(studies)
+    assert pending  # the calibration sweeps are among them
+    with active(RunContext.for_results(tmp_path / "results")):
+        for sw in studies:
+            preflight_sweep(sw, pending)
+    assert not (tmp_path / "results").exists()  # checking writes nothing
+
+
 def test_quick_validation_run_against_both_references():
     sc = load_scene(SHIPPED_SCENES / "validation_superquadric.toml", quick=True)
     res = run_scene(sc)

@@ -263,7 +263,8 @@ def test_signal_on_a_pool_sweep_stops_the_workers_consolidates_and_exits(sig, st
 
     sw = sweep_file(tmp_path, '"model.damping" = {start = 1.0, stop = 12.0, num = 12}')
     out = tmp_path / "out"
-    env = dict(os.environ, FAKE_RUN_DELAY="0.4")
+    # 12 runs of 1 s on 2 workers take >= 6 s: the signal lands mid-sweep even under load
+    env = dict(os.environ, FAKE_RUN_DELAY="1.0")
     proc = subprocess.Popen([sys.executable, "-c", _SWEEP_SCRIPT.format(
         repo=REPO, sweep=str(sw), out=str(out))], env=env, stderr=subprocess.PIPE, text=True)
     parent = psutil.Process(proc.pid)

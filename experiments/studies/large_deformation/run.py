@@ -201,7 +201,7 @@ def _padded(st, n: int) -> dict:
     return out
 
 
-def preflight(scene) -> None:
+def preflight(scene, pending=None) -> None:
     """A path with recorded states, its references consistent, the force driver among them."""
     from experiments.run.references import check_path_keys
 

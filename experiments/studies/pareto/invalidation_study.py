@@ -156,14 +156,15 @@ def _pct(x) -> str:
     return "-" if not np.isfinite(x) else f"{100 * x:.1f} %"
 
 
-def preflight(scene) -> None:
-    """The scene and its post-change scene must be valid scenes."""
+def preflight(scene, pending=None) -> None:
+    """The scene and its post-change scene must be valid scenes (``pending``: the calibration
+    records that earlier studies write)."""
     from experiments.run.build import preflight as build_preflight
     from experiments.studies.pareto.changes import post_scene
     from experiments.studies.pareto.measure import reference_scene
 
-    build_preflight(reference_scene(scene))
-    build_preflight(post_scene(scene))
+    build_preflight(reference_scene(scene), pending)
+    build_preflight(post_scene(scene), pending)
 
 
 INVALIDATION = Study("invalidation", run_invalidation, finish=finish, report=report_section,

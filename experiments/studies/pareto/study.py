@@ -79,11 +79,12 @@ def finish(sweep, store, context) -> dict:
     return {"tables": sorted(tables), "n_runs": int(len(df))}
 
 
-def preflight(scene) -> None:
-    """The reference's scene must be a valid scene too."""
+def preflight(scene, pending=None) -> None:
+    """The reference's scene must be a valid scene too (``pending``: the calibration records
+    that earlier studies write)."""
     from experiments.run.build import preflight as build_preflight
 
-    build_preflight(reference_scene(scene))
+    build_preflight(reference_scene(scene), pending)
 
 
 PARETO = Study("pareto", run_pareto, finish=finish, report=report_section,

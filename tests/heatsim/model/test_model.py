@@ -83,6 +83,19 @@ def test_displacement_control_reports_reaction():
     assert_allclose(tr2.displacement[-1], 0.0004, rtol=1e-4)
 
 
+def test_kinematic_contact_reports_the_force_that_places_it():
+    """Closure T under displacement control: its contact node carries no internal force at its
+    own target, so m a + gamma V + g_c is zero; the reaction is the force K_H u that places the
+    contact (docs/MODEL.md §8.17), and loading T by that force gives the same displacement."""
+    proto = DisplacementControl(rate=0.002, peak=0.0004, hold=0.5)
+    mdl = model("T")
+    tr = mdl.simulate(proto)
+    assert_allclose(tr.displacement[-1], 0.0004, rtol=1e-12)
+    assert_allclose(tr.force[-1], mdl.K_H * 0.0004, rtol=1e-12)
+    tr2 = model("T").simulate(StepHold(tr.force[-1], 0.5))
+    assert_allclose(tr2.displacement[-1], 0.0004, rtol=1e-9)
+
+
 def test_haptic_step_api():
     mdl = model("A")
     for _ in range(200):
