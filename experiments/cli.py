@@ -119,7 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(p)
     p.add_argument("--suite", action="append", choices=BENCH_SUITES,
                    help="run only this suite (repeatable; default: all)")
-    p = sub.add_parser("calibrate", help="fit closure parameters to an SVK reference",
+    p = sub.add_parser("calibrate", help="fit closure parameters to the scene's FEM reference",
                        description="Calibrate the free parameters of each closure against "
                        "the St Venant-Kirchhoff reference of a scene or sweep, as a sweep of "
                        "calibration runs (experiments.calibration); writes "

@@ -76,7 +76,8 @@ def calibration_sweep(path, quick: bool = False, closures=None,
 
 def calibrate_command(path, quick: bool = False, out=None, closures=None,
                       progress: bool = True, reference_level: int | None = None) -> list[dict]:
-    """``heatsim calibrate SCENE_OR_SWEEP``: calibrate each closure against SVK; returns the
+    """``heatsim calibrate SCENE_OR_SWEEP``: calibrate each closure against the FEM reference of
+    the scene (study.reference.model, SVK by default); returns the
     records written (``<out>/<scene>-<closure>.json``, out default results/calibration)."""
     from experiments.sweep.driver import preflight_sweep, run_sweep
 
