@@ -58,3 +58,21 @@ def tiny_scene(tmp_path) -> Path:
     p = tmp_path / "tiny.toml"
     p.write_text(TINY_SCENE)
     return p
+
+
+#: a fast golden case (grid net, no FEM) for the tests of `heatsim check` itself
+GOLDEN_CASE = "A_fig5_ramp_grid"
+
+
+def golden_copy(tmp_path: Path, case_name: str = GOLDEN_CASE) -> Path:
+    """A copy of results/golden holding one case (its scene path made absolute)."""
+    import shutil
+
+    from experiments.studies.golden import GOLDEN_DIR, load_cases
+
+    d = tmp_path / "golden"
+    d.mkdir()
+    case = next(c for c in load_cases(GOLDEN_DIR) if c.name == case_name)
+    (d / "cases.toml").write_text(f'[[case]]\nname = "{case_name}"\nscene = "{case.scene}"\n')
+    shutil.copy(GOLDEN_DIR / f"{case_name}.csv", d / f"{case_name}.csv")
+    return d

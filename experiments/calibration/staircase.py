@@ -35,6 +35,23 @@ def unit_direction(direction) -> np.ndarray:
     return d / n
 
 
+def level_segments(levels, ramp: float, hold: float) -> tuple:
+    """Segments of a staircase: a ramp of ``ramp`` s into each level (none when 0), then a hold
+    of ``hold`` s at it (levels in the protocol's unit: N or m)."""
+    segs, prev = [], 0.0
+    for x in levels:
+        if ramp > 0:
+            segs.append(Segment("ramp", float(ramp), prev, x))
+        segs.append(Segment("hold", float(hold), x, x))
+        prev = x
+    return tuple(segs)
+
+
+def level_end_times(n_levels: int, ramp: float, hold: float) -> np.ndarray:
+    """End time of each of ``n_levels`` levels (s)."""
+    return (hold + ramp) * np.arange(1, n_levels + 1)
+
+
 @dataclass(frozen=True)
 class Staircase(Protocol):
     """Force levels ``forces`` (N, increasing magnitudes), each applied and held for ``hold`` s;
@@ -57,18 +74,12 @@ class Staircase(Protocol):
         object.__setattr__(self, "direction", unit_direction(self.direction))
         if not (math.isfinite(self.ramp) and self.ramp >= 0):
             raise ParameterError(f"ramp: allowed range [0, inf); got {self.ramp!r}")
-        segs, prev = [], 0.0
-        for x in f:
-            if self.ramp > 0:
-                segs.append(Segment("ramp", float(self.ramp), prev, x))
-            segs.append(Segment("hold", float(self.hold), x, x))
-            prev = x
-        object.__setattr__(self, "segments", tuple(segs))
+        object.__setattr__(self, "segments", level_segments(f, self.ramp, self.hold))
 
     @property
     def level_ends(self) -> np.ndarray:
         """End time of each level (s)."""
-        return (self.hold + self.ramp) * np.arange(1, len(self.forces) + 1)
+        return level_end_times(len(self.forces), self.ramp, self.hold)
 
 
 def kinematic_ramp(model, forces, fraction: float = 0.5) -> float:
@@ -132,17 +143,12 @@ class DisplacementStaircase(Protocol):
             raise ParameterError(f"ramp: allowed range (0, inf); got {self.ramp!r}")
         object.__setattr__(self, "displacements", u)
         object.__setattr__(self, "direction", unit_direction(self.direction))
-        segs, prev = [], 0.0
-        for x in u:
-            segs.append(Segment("ramp", float(self.ramp), prev, x))
-            segs.append(Segment("hold", float(self.hold), x, x))
-            prev = x
-        object.__setattr__(self, "segments", tuple(segs))
+        object.__setattr__(self, "segments", level_segments(u, self.ramp, self.hold))
 
     @property
     def level_ends(self) -> np.ndarray:
         """End time of each level (s)."""
-        return (self.hold + self.ramp) * np.arange(1, len(self.displacements) + 1)
+        return level_end_times(len(self.displacements), self.ramp, self.hold)
 
 
 def displacement_ramp(model, displacements, fraction: float = 0.5) -> float:

@@ -30,7 +30,7 @@ from experiments.scene.fields import AUTO, FIELDS, STUDY_KINDS, Field
 from experiments.scene.units import DIMENSIONS, LOAD_DIMENSIONS
 
 __all__ = ["AUTO", "Field", "SCHEMA", "SECTIONS", "STUDY_KINDS", "validate_value",
-           "unknown_key_message", "flatten", "schema_markdown", "MIN_MAGNITUDE",
+           "unknown_key_message", "merge_keys", "flatten", "schema_markdown", "MIN_MAGNITUDE",
            "MAX_MAGNITUDE", "MAX_INTEGER", "NAME_KEYS"]
 
 #: smallest non-zero magnitude and largest magnitude of a number in a scene
@@ -248,6 +248,16 @@ def _is_prefix(key: str) -> bool:
     return any(k.startswith(pre) for k in SCHEMA)
 
 
+def merge_keys(out: dict, part: dict, where: str = "") -> None:
+    """Add the dotted keys of ``part`` to ``out``; a key already there (given both as a quoted
+    dotted key and inside its table) is a SceneError naming it."""
+    twice = sorted(set(part) & set(out))
+    if twice:
+        raise SceneError(f"{where}{twice[0]} is given twice (as a quoted dotted key and "
+                         "inside its table); give it once")
+    out.update(part)
+
+
 def flatten(data, where: str = "", prefix: str = "") -> dict:
     """Nested tables -> dotted keys; an unknown key raises with a did-you-mean hint.
 
@@ -257,11 +267,7 @@ def flatten(data, where: str = "", prefix: str = "") -> dict:
     out: dict[str, Any] = {}
 
     def merge(part: dict) -> None:
-        twice = sorted(set(part) & set(out))
-        if twice:
-            raise SceneError(f"{where}{twice[0]} is given twice (as a quoted dotted key and "
-                             "inside its table); give it once")
-        out.update(part)
+        merge_keys(out, part, where)
 
     for k, v in data.items():
         key = f"{prefix}{k}"

@@ -43,7 +43,7 @@ import numpy as np
 from experiments.errors import SceneError
 from experiments.paths import check_name
 from experiments.scene.scene import Scene, load_scene, read_toml
-from experiments.scene.schema import SCHEMA, unknown_key_message
+from experiments.scene.schema import SCHEMA, merge_keys, unknown_key_message
 
 __all__ = ["Sweep", "load_sweep", "expand_axis", "expand_grid", "file_hash", "count_axis",
            "MAX_GRID_POINTS"]
@@ -95,14 +95,10 @@ def file_hash(*paths) -> str:
 
 def _flatten_keys(table: Mapping, where: str, prefix: str = "") -> dict:
     """Flatten nested grid/set tables to dotted keys; range tables are leaves."""
-    out = {}
+    out: dict = {}
 
     def merge(part: dict) -> None:
-        twice = sorted(set(part) & set(out))
-        if twice:
-            raise SceneError(f"{where}{twice[0]} is given twice (as a quoted dotted key and "
-                             "inside its table); give it once")
-        out.update(part)
+        merge_keys(out, part, where)
 
     for k, v in table.items():
         key = prefix + k

@@ -3,13 +3,13 @@ reference file, column or quantity."""
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
 from experiments.studies.golden import GOLDEN_DIR, check_golden, load_cases, update_golden
+from tests.conftest import golden_copy
 
 CASE = "A_fig5_ramp_grid"  # a fast case (grid net, no FEM)
 
@@ -17,12 +17,7 @@ CASE = "A_fig5_ramp_grid"  # a fast case (grid net, no FEM)
 @pytest.fixture
 def gdir(tmp_path) -> Path:
     """A copy of results/golden with one case, its scene path made absolute."""
-    d = tmp_path / "golden"
-    d.mkdir()
-    case = next(c for c in load_cases(GOLDEN_DIR) if c.name == CASE)
-    (d / "cases.toml").write_text(f'[[case]]\nname = "{CASE}"\nscene = "{case.scene}"\n')
-    shutil.copy(GOLDEN_DIR / f"{CASE}.csv", d / f"{CASE}.csv")
-    return d
+    return golden_copy(tmp_path, CASE)
 
 
 def test_every_case_has_a_reference_file_with_tolerances():

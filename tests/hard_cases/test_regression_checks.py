@@ -13,19 +13,15 @@ import pandas as pd
 import pytest
 
 from experiments.cli import main
-from experiments.studies.golden import GOLDEN_DIR, load_cases
+from experiments.studies.golden import GOLDEN_DIR
+from tests.conftest import golden_copy
 from tests.hard_cases.helpers import one_line_error
 
 CASE = "A_fig5_ramp_grid"  # a fast case (grid net, no FEM)
 
 
 def _golden_copy(tmp_path: Path) -> Path:
-    d = tmp_path / "golden"
-    d.mkdir()
-    case = next(c for c in load_cases(GOLDEN_DIR) if c.name == CASE)
-    (d / "cases.toml").write_text(f'[[case]]\nname = "{CASE}"\nscene = "{case.scene}"\n')
-    shutil.copy(GOLDEN_DIR / f"{CASE}.csv", d / f"{CASE}.csv")
-    return d
+    return golden_copy(tmp_path, CASE)
 
 
 @pytest.mark.parametrize("tol", ["nan", "inf", "-1e-06"])
