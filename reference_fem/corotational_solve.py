@@ -44,7 +44,7 @@ from reference_fem.corotational import CorotationalAssembler
 from reference_fem.errors import ParameterError, SolverError
 from reference_fem.linear import direct_factor
 from reference_fem.loads import boundary_conditions, vector_basis
-from reference_fem.result import FEMResult, readout
+from reference_fem.result import FEMResult, path_fem_result, path_readouts
 
 __all__ = ["MODEL_NAME", "CorotationalOptions", "corotational_path", "continuation",
            "implicit_step", "solve_corotational"]
@@ -263,27 +263,11 @@ def solve_corotational(solid, material, supports, contact, load, order: int = 1,
     asm = CorotationalAssembler(basis, material)
     s = np.linspace(0.0, 1.0, int(n_steps) + 1)
     path = corotational_path(asm, bc, s[1:], options)
-    zero = readout(solid, basis, bc, np.zeros(basis.N), np.zeros(basis.N), 0.0)
-    reads = [zero] + [readout(solid, basis, bc, u, f, si)
-                      for u, f, si in zip(path["u"], path["f_int"], s[1:], strict=True)]
+    reads = path_readouts(solid, basis, bc, path, s)
     info = {"factorisations": int(sum(path["factorisations"])),
             "factorisations_per_step": path["factorisations"], "cutbacks": path["cutbacks"],
             "relative_residual": path["residual"], "tangent": options.tangent,
             "rtol": options.rtol, "solver": "direct"}
-    return FEMResult(
-        force=np.array([r["force"] for r in reads]),
-        displacement=np.array([r["displacement"] for r in reads]),
-        surface_displacement=np.stack([r["surface"] for r in reads]),
-        newton_iterations=np.asarray(path["iterations"], dtype=np.int64),
-        wall_time=time.perf_counter() - t0,
-        model=MODEL_NAME,
-        load_factors=s,
-        contact_reaction=np.stack([r["contact_reaction"] for r in reads]),
-        support_reaction=np.stack([r["support_reaction"] for r in reads]),
-        step_wall_times=np.asarray(path["seconds"]),
-        order=order,
-        n_dofs=int(basis.N),
-        n_tets=solid.n_tets,
-        info=info,
-    )
+    return path_fem_result(solid, basis, path, reads, s, model=MODEL_NAME, order=order,
+                           wall=time.perf_counter() - t0, info=info)
 

@@ -30,6 +30,7 @@ for a law that does not fit it, as the full fourth-order tensor ``moduli(F)`` ``
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
@@ -133,17 +134,25 @@ class TangentTerms:
         return A
 
 
-class ConstitutiveLaw:
+class ConstitutiveLaw(ABC):
     """Base class of hyperelastic laws on a :class:`Material` (E, nu); see the module docstring.
 
     Subclasses implement :meth:`first_pk`, :meth:`energy_density` and either
-    :meth:`tangent_terms` or :meth:`moduli`. :meth:`evaluate` may return a dict of
-    per-quadrature-point data (e.g. S) reused by the other methods of one iterate.
+    :meth:`tangent_terms` or :meth:`moduli` (a subclass with neither is a TypeError when it
+    is defined). :meth:`evaluate` may return a dict of per-quadrature-point data (e.g. S)
+    reused by the other methods of one iterate.
     """
 
     name = "abstract"
     #: True when W is finite at J -> 0 (nothing stops element inversion: SVK)
     has_compression_limit = False
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        base = ConstitutiveLaw
+        if cls.tangent_terms is base.tangent_terms and cls.moduli is base.moduli:
+            raise TypeError(f"{cls.__name__} defines neither tangent_terms nor moduli "
+                            "(docs/FEM.md §2)")
 
     def __init__(self, material: Material):
         if not isinstance(material, Material):
@@ -164,22 +173,22 @@ class ConstitutiveLaw:
         """Per-point data of one iterate (default: nothing); passed back as ``data``."""
         return {}
 
+    @abstractmethod
     def first_pk(self, F: np.ndarray, data: dict | None = None) -> np.ndarray:
-        raise NotImplementedError
+        """First Piola-Kirchhoff stress P ``(..., 3, 3)`` (Pa)."""
 
+    @abstractmethod
     def energy_density(self, F: np.ndarray, data: dict | None = None) -> np.ndarray:
-        raise NotImplementedError
+        """Stored energy density W ``(...,)`` (J/m^3)."""
 
     def tangent_terms(self, F: np.ndarray, data: dict | None = None) -> TangentTerms | None:
         """The structured tangent, or None when the law gives only :meth:`moduli`."""
         return None
 
     def moduli(self, F: np.ndarray, data: dict | None = None) -> np.ndarray:
-        """dP_iJ / dF_kL ``(..., 3, 3, 3, 3)`` (Pa)."""
-        terms = self.tangent_terms(F, data)
-        if terms is None:
-            raise NotImplementedError(f"{type(self).__name__} defines neither tangent form")
-        return terms.moduli()
+        """dP_iJ / dF_kL ``(..., 3, 3, 3, 3)`` (Pa), from :meth:`tangent_terms` unless a law
+        overrides it (every law defines one of the two: ``__init_subclass__``)."""
+        return self.tangent_terms(F, data).moduli()
 
 
 @register_law("linear")

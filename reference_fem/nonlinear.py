@@ -19,7 +19,7 @@ from reference_fem.errors import ParameterError
 from reference_fem.laws import get_law
 from reference_fem.loads import boundary_conditions, vector_basis
 from reference_fem.newton import DEFAULT_OPTIONS, NewtonOptions, newton_path
-from reference_fem.result import FEMResult, readout
+from reference_fem.result import FEMResult, path_fem_result, path_readouts
 
 __all__ = ["solve_nonlinear", "solve_neo_hookean", "path_result"]
 
@@ -67,9 +67,7 @@ def solve_nonlinear(
 
 def path_result(solid, basis, bc, path, s, model, order, options, wall) -> FEMResult:
     """FEMResult of a :func:`newton_path` run at load factors ``s`` (0 first)."""
-    zero = readout(solid, basis, bc, np.zeros(basis.N), np.zeros(basis.N), 0.0)
-    reads = [zero] + [readout(solid, basis, bc, u, f, si)
-                      for u, f, si in zip(path["u"], path["f_int"], s[1:], strict=True)]
+    reads = path_readouts(solid, basis, bc, path, s)
     comp = np.asarray(path["stiffness"])
     c0 = path["initial_stiffness"]
     soft = np.flatnonzero(comp < options.limit_ratio * c0) if c0 is not None else np.zeros(0)
@@ -85,24 +83,9 @@ def path_result(solid, basis, bc, path, s, model, order, options, wall) -> FEMRe
         "factorisations": path["factorisations"],
         "support_reactions": np.stack([r["support_reactions"] for r in reads]),
     }
-    return FEMResult(
-        force=np.array([r["force"] for r in reads]),
-        displacement=np.array([r["displacement"] for r in reads]),
-        surface_displacement=np.stack([r["surface"] for r in reads]),
-        newton_iterations=np.asarray(path["iterations"], dtype=np.int64),
-        wall_time=wall,
-        model=model,
-        load_factors=s,
-        contact_reaction=np.stack([r["contact_reaction"] for r in reads]),
-        support_reaction=np.stack([r["support_reaction"] for r in reads]),
-        step_wall_times=np.asarray(path["seconds"]),
-        order=order,
-        n_dofs=int(basis.N),
-        n_tets=solid.n_tets,
-        info=info,
-        solution=np.stack([np.zeros(basis.N)] + list(path["u"])),
-        solid=solid,
-    )
+    return path_fem_result(solid, basis, path, reads, s, model=model, order=order, wall=wall,
+                           info=info, solution=np.stack([np.zeros(basis.N)] + list(path["u"])),
+                           solid=solid)
 
 
 def solve_neo_hookean(solid, material, supports, contact, load, order: int = 1,

@@ -137,3 +137,34 @@ def readout(solid, basis, bc, u: np.ndarray, f_int: np.ndarray, load_factor: flo
 def _total(f: np.ndarray) -> np.ndarray:
     """Resultant (3,) of an interleaved nodal force vector."""
     return np.bincount(np.arange(f.size) % 3, weights=f, minlength=3)
+
+
+def path_readouts(solid, basis, bc, path: dict, s: np.ndarray) -> list[dict]:
+    """:func:`readout` of the rest state and of every converged state of a load path
+    (``path["u"]``, ``path["f_int"]``) at load factors ``s`` (0 first)."""
+    zero = readout(solid, basis, bc, np.zeros(basis.N), np.zeros(basis.N), 0.0)
+    return [zero] + [readout(solid, basis, bc, u, f, si)
+                     for u, f, si in zip(path["u"], path["f_int"], s[1:], strict=True)]
+
+
+def path_fem_result(mesh, basis, path: dict, reads: list[dict], s: np.ndarray, *, model: str,
+                    order: int, wall: float, info: dict, **extra) -> FEMResult:
+    """The FEMResult of a load path on the solid ``mesh`` from its :func:`path_readouts`
+    (``extra``: further FEMResult fields, e.g. the solution and the solid)."""
+    return FEMResult(
+        force=np.array([r["force"] for r in reads]),
+        displacement=np.array([r["displacement"] for r in reads]),
+        surface_displacement=np.stack([r["surface"] for r in reads]),
+        newton_iterations=np.asarray(path["iterations"], dtype=np.int64),
+        wall_time=wall,
+        model=model,
+        load_factors=s,
+        contact_reaction=np.stack([r["contact_reaction"] for r in reads]),
+        support_reaction=np.stack([r["support_reaction"] for r in reads]),
+        step_wall_times=np.asarray(path["seconds"]),
+        order=order,
+        n_dofs=int(basis.N),
+        n_tets=mesh.n_tets,
+        info=info,
+        **extra,
+    )

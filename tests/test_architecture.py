@@ -427,46 +427,52 @@ def tree():
     return read_imports(REPO)
 
 
-def _fail(title: str, items: list[str]) -> None:
-    if items:
-        pytest.fail(f"{title} ({len(items)}):\n" + "\n".join(items), pytrace=False)
+def _report(title: str, items: list[str]) -> str:
+    return f"{title} ({len(items)}):\n" + "\n".join(items)
 
 
 def test_a_no_import_cycle(tree):
     modules, imports, _ = tree
-    _fail("import cycles between product modules", cycle_reports(modules, imports))
+    found = cycle_reports(modules, imports)
+    assert not found, _report("import cycles between product modules", found)
 
 
 def test_b_heatsim_imports_no_other_package(tree):
-    _fail("heatsim imports experiments, reference_fem or paper_figures",
-          layering_violations(tree[1])["b"])
+    found = layering_violations(tree[1])["b"]
+    assert not found, _report("heatsim imports experiments, reference_fem or paper_figures",
+                              found)
 
 
 def test_b_heatsim_moved_table_is_the_documented_exception(tree):
     _, imports, _ = tree
-    _fail("heatsim's _MOVED table grew", moved_table_violations(REPO))
+    found = moved_table_violations(REPO)
+    assert not found, _report("heatsim's _MOVED table grew", found)
     moved = {(i.key, i.target) for i in imports if _is_allowed_moved(i)}
     assert moved <= set(ALLOWED_MOVED.items())
 
 
 def test_c_reference_fem_uses_only_geometry_and_errors_of_heatsim(tree):
-    _fail("reference_fem imports heatsim beyond heatsim.geometry and heatsim.errors",
-          layering_violations(tree[1])["c"])
+    found = layering_violations(tree[1])["c"]
+    assert not found, _report("reference_fem imports heatsim beyond heatsim.geometry and "
+                              "heatsim.errors", found)
 
 
 def test_d_paper_figures_imports_no_solver(tree):
-    _fail("paper_figures imports a solver", layering_violations(tree[1])["d"])
+    found = layering_violations(tree[1])["d"]
+    assert not found, _report("paper_figures imports a solver", found)
 
 
 def test_e_long_product_files_state_why():
-    _fail(f"product files over {MAX_LINES} lines without a '{LENGTH_TAG}' reason in their "
-          "module docstring", long_file_violations(REPO))
+    found = long_file_violations(REPO)
+    assert not found, _report(f"product files over {MAX_LINES} lines without a "
+                              f"'{LENGTH_TAG}' reason in their module docstring", found)
 
 
 def test_every_dynamic_import_can_be_followed(tree):
-    _fail("dynamic imports the checker cannot follow (use a literal, a module-level dict of "
-          "literals, or an f-string with a literal package prefix)",
-          [u.where() for u in tree[2]])
+    found = [u.where() for u in tree[2]]
+    assert not found, _report("dynamic imports the checker cannot follow (use a literal, a "
+                              "module-level dict of literals, or an f-string with a literal "
+                              "package prefix)", found)
 
 
 def test_the_checker_sees_the_known_edges(tree):
