@@ -31,6 +31,7 @@ import scipy.sparse as sp
 
 from reference_fem.laws import ConstitutiveLaw, get_law
 from reference_fem.materials import Material, det3
+from reference_fem.sparsity import BlockPattern
 
 __all__ = ["Kinematics", "ElasticityAssembler"]
 
@@ -110,26 +111,25 @@ class ElasticityAssembler:
         self.n_local = sb.Nbfun
         sd = sb.element_dofs.T.astype(np.int64)  # (M, N) scalar DOFs
         self.edofs = (3 * sd[:, :, None] + np.arange(3)).reshape(len(sd), -1)  # (M, 3N)
-        rows = np.broadcast_to(self.edofs[:, :, None], (len(sd), 3 * sb.Nbfun, 3 * sb.Nbfun))
-        cols = np.broadcast_to(self.edofs[:, None, :], rows.shape)
-        keys = rows.ravel() * self.n_dofs + cols.ravel()
-        ukeys, self._scatter = np.unique(keys, return_inverse=True)
-        self._indices = (ukeys % self.n_dofs).astype(np.int32)
-        self._indptr = np.searchsorted(ukeys // self.n_dofs, np.arange(self.n_dofs + 1)).astype(
-            np.int32
-        )
-        self._nnz = ukeys.size
+        M, Q, N = self.dx.shape + (sb.Nbfun,)
+        # the gradients laid out for one product per element over (q, J): [m, a, (q, J)]
+        self._dphi_a = np.ascontiguousarray(self.dphi.transpose(0, 2, 1, 3).reshape(M, N, 3 * Q))
+        self.pattern = BlockPattern.from_elements(sd, int(sb.N))
 
     def kinematics(self, u: np.ndarray) -> Kinematics:
         """F = I + grad u and det F at every quadrature point of every element."""
-        U = u[self.edofs].reshape(len(self.edofs), self.n_local, 3)  # (M, N, 3)
-        G = np.matmul(U.transpose(0, 2, 1)[:, None], self.dphi)  # (M, Q, 3, 3)
-        return Kinematics(G + np.eye(3), self.law)
+        M, Q, N, _ = self.dphi.shape
+        U = u[self.edofs].reshape(M, N, 3)
+        G = np.matmul(U.transpose(0, 2, 1), self._dphi_a).reshape(M, 3, Q, 3)  # [m, i, q, J]
+        F = np.empty((M, Q, 3, 3))
+        np.add(G.transpose(0, 2, 1, 3), np.eye(3), out=F)
+        return Kinematics(F, self.law)
 
     def internal_force(self, kin: Kinematics) -> np.ndarray:
         """Internal force vector R_int(u) = int P : grad v dX (N), ``(n_dofs,)``."""
-        P = kin.P * self.dx[:, :, None, None]
-        Re = np.matmul(self.dphi, P.transpose(0, 1, 3, 2)).sum(axis=1)  # (M, N, 3)
+        M, Q, N, _ = self.dphi.shape
+        Pw = (kin.P * self.dx[:, :, None, None]).transpose(0, 1, 3, 2).reshape(M, 3 * Q, 3)
+        Re = np.matmul(self._dphi_a, Pw)  # (M, N, 3): sum over (q, J) in one product
         return np.bincount(self.edofs.ravel(), weights=Re.ravel(), minlength=self.n_dofs)
 
     def energy(self, kin: Kinematics) -> float:
@@ -145,7 +145,13 @@ class ElasticityAssembler:
 
         ``method="auto"`` uses the law's structured terms when it has them, ``"moduli"``
         always contracts the full fourth-order tensor (slower; the two agree to rounding).
+        The CSR arrays ``indptr`` / ``indices`` are those of :attr:`pattern` (built once);
+        only ``data`` is new (:meth:`tangent_data`).
         """
+        return self.pattern.matrix(self.tangent_data(kin, method))
+
+    def tangent_data(self, kin: Kinematics | None = None, method: str = "auto") -> np.ndarray:
+        """``data (nnz,)`` of :meth:`tangent` on :attr:`pattern` (the scatter of Ke)."""
         if kin is None:
             F = np.broadcast_to(np.eye(3), self.dphi.shape[:2] + (3, 3))
             terms = _linear_terms(self.material)
@@ -157,10 +163,10 @@ class ElasticityAssembler:
             Ke = self._moduli_elements(self.law.moduli(F, data))
         else:
             Ke = self._structured_elements(terms)
-        vals = np.bincount(self._scatter, weights=Ke.reshape(-1), minlength=self._nnz)
-        return sp.csr_matrix((vals, self._indices, self._indptr), shape=(self.n_dofs, self.n_dofs))
+        return self.pattern.assemble(Ke)
 
     def _structured_elements(self, t) -> np.ndarray:
+        """Ke ``(M, N, 3, N, 3)`` of the structured tangent (module docstring)."""
         M, Q, N, _ = self.dphi.shape
         n3 = 3 * N
         A = np.matmul(self.dphi, np.swapaxes(np.broadcast_to(t.M, (M, Q, 3, 3)), -1, -2))
@@ -172,9 +178,11 @@ class ElasticityAssembler:
 
         if np.ndim(t.alpha) == 0 and np.ndim(t.beta) == 0:  # one product serves both terms
             AA = outer(1.0)
-            Ke = float(t.alpha) * AA + float(t.beta) * AA.transpose(0, 1, 4, 3, 2)
+            Ke = float(t.alpha) * AA
+            Ke += float(t.beta) * AA.transpose(0, 1, 4, 3, 2)
         else:
-            Ke = outer(t.alpha) + outer(t.beta).transpose(0, 1, 4, 3, 2)
+            Ke = outer(t.alpha)
+            Ke += outer(t.beta).transpose(0, 1, 4, 3, 2)
         w = self.dx[:, :, None, None]
         if t.B is not None:
             gg = np.matmul(self.dphi, self.dphi.transpose(0, 1, 3, 2))  # (M, Q, N, N)
@@ -185,10 +193,11 @@ class ElasticityAssembler:
             Ke += Bgg.transpose(0, 3, 1, 4, 2)
         if t.G is not None:
             G = np.broadcast_to(t.G, (M, Q, 3, 3))
-            gGg = np.matmul(np.matmul(self.dphi, G), self.dphi.transpose(0, 1, 3, 2))
-            geo = (gGg * w).sum(axis=1)  # (M, N, N)
-            idx = np.arange(3)
-            Ke[:, :, idx, :, idx] += geo[None]
+            H = np.matmul(self.dphi, G) * w  # H[m, q, a, J] = w sum_L dphi[a, L] G[L, J]
+            Hm = H.transpose(0, 2, 1, 3).reshape(M, N, 3 * Q)  # [m, a, (q, J)]
+            geo = np.matmul(Hm, self._dphi_a.transpose(0, 2, 1))  # (M, N, N)
+            for i in range(3):  # the three diagonal blocks i = k (components, not elements)
+                Ke[:, :, i, :, i] += geo
         return Ke
 
     def _moduli_elements(self, C: np.ndarray) -> np.ndarray:

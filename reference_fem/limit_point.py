@@ -26,9 +26,11 @@ def path_stiffness(lin, bc, free) -> float:
     return float((v @ (lin.K_dd @ v) - g @ lin.solve(g)) / (v @ v))
 
 
-def principal_stretch_range(assembler, u) -> tuple[float, float]:
-    """Smallest and largest principal stretch sqrt(eig(F^T F)) over all quadrature points."""
-    F = assembler.kinematics(u).F
+def principal_stretch_range(assembler, u, F=None) -> tuple[float, float]:
+    """Smallest and largest principal stretch sqrt(eig(F^T F)) over all quadrature points
+    (``F (M, Q, 3, 3)`` of u when the caller has it, else computed)."""
+    if F is None:
+        F = assembler.kinematics(u).F
     ev = np.linalg.eigvalsh(np.swapaxes(F, -1, -2) @ F)
     ev = np.sqrt(np.clip(ev, 0.0, None))
     return float(ev[..., 0].min()), float(ev[..., 2].max())

@@ -41,6 +41,7 @@ __all__ = [
     "Direction",
     "direction",
     "evaluate",
+    "complete",
     "merit",
     "armijo",
     "passes_checkpoint",
@@ -50,11 +51,12 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Trial:
-    """An evaluated state: u, its kinematics, internal force, stored energy, |R_F|."""
+    """An evaluated state: u, its kinematics, internal force, stored energy, |R_F| (``r_int``
+    None and ``norm`` NaN for an energy-only trial, :func:`evaluate`)."""
 
     u: np.ndarray
     kin: object
-    r_int: np.ndarray
+    r_int: np.ndarray | None
     energy: float
     norm: float
 
@@ -92,14 +94,26 @@ def direction(start: Trial, du, R, f_ext, free, lin, energy_mode: bool) -> Direc
     return Direction(start, du, rD, slope, work, ok, dirichlet, float(np.linalg.norm(R[free])))
 
 
-def evaluate(assembler, u, f_ext, free, with_energy: bool):
-    """The Trial at u, or a reason string when det F <= 0 somewhere."""
+def evaluate(assembler, u, f_ext, free, with_energy: bool, with_force: bool = True):
+    """The Trial at u, or a reason string when det F <= 0 somewhere.
+
+    ``with_force=False`` evaluates only the energy (``r_int`` None, ``norm`` NaN): the trials
+    of an Armijo search that may be rejected; :func:`complete` adds R_int to an accepted one.
+    """
     kin = assembler.kinematics(u)
     if not kin.detF.min() > 0:
         return "det F <= 0 at a quadrature point"
-    r = assembler.internal_force(kin)
     e = assembler.energy(kin) if with_energy else 0.0
-    return Trial(u, kin, r, e, float(np.linalg.norm((r - f_ext)[free])))
+    t = Trial(u, kin, None, e, float("nan"))
+    return complete(assembler, t, f_ext, free) if with_force else t
+
+
+def complete(assembler, t: Trial, f_ext, free) -> Trial:
+    """``t`` with its internal force R_int and |R_F| (from its kinematics, not recomputed)."""
+    if t.r_int is not None:
+        return t
+    r = assembler.internal_force(t.kin)
+    return Trial(t.u, t.kin, r, t.energy, float(np.linalg.norm((r - f_ext)[free])))
 
 
 def merit(d: Direction, trial: Trial, alpha: float) -> float:
@@ -129,13 +143,16 @@ def backtrack(assembler, d: Direction, f_ext, free, options, fresh: bool = True)
     energy_mode = options.line_search == "energy"
     alpha, reason = 1.0, "line search found no decrease"
     while alpha >= options.min_alpha:
-        t = evaluate(assembler, d.start.u + alpha * d.du, f_ext, free, energy_mode)
+        # an Armijo trial needs only the energy; R_int is added when it is accepted
+        t = evaluate(assembler, d.start.u + alpha * d.du, f_ext, free, energy_mode,
+                     with_force=not d.energy_ok)
         if isinstance(t, str):
             reason = t
             alpha *= 0.5
             continue
         if d.energy_ok:
             if armijo(d, t, alpha, options.armijo):
+                t = complete(assembler, t, f_ext, free)
                 if not (fresh or d.dirichlet or t.norm < d.norm0):
                     return "lagged tangent did not lower the residual", None
                 return t, alpha

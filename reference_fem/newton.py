@@ -51,6 +51,7 @@ from reference_fem.limit_point import (
     principal_stretch_range,
 )
 from reference_fem.linear import AUTO_DIRECT_MAX_DOFS, CG_RTOL, direct_factor, rigid_body_modes
+from reference_fem.sparsity import Condensation
 
 __all__ = [
     "NewtonOptions",
@@ -142,17 +143,27 @@ DEFAULT_OPTIONS = NewtonOptions()
 
 
 class TangentSystem:
-    """Solves the condensed tangent system; a factorisation is used for the load-path stiffness."""
+    """Solves the condensed tangent system; a factorisation is used for the load-path stiffness.
 
-    def __init__(self, K, free, solver, basis):
-        Kff = K[free][:, free]
+    ``condensation`` (a :class:`reference_fem.sparsity.Condensation` of K's pattern and
+    ``free``, built once per load path) splits K into K_FF, K_FD and K_DD by precomputed
+    index maps; without it (or for a K of another pattern) the blocks come from fancy
+    indexing. Both give the same matrices entry for entry.
+    """
+
+    def __init__(self, K, free, solver, basis, condensation=None):
+        if condensation is not None and condensation.fits(K):
+            Kff, self.K_fd, self.K_dd = condensation.split(K.data)  # K_FF in CSC
+        else:
+            Kff = K[free][:, free]
+            self.K_fd = K[free][:, ~free]
+            self.K_dd = K[~free][:, ~free]
         n = Kff.shape[0]
         kind = solver if solver != "auto" else ("direct" if n <= AUTO_DIRECT_MAX_DOFS else "amg")
-        self.K_fd = K[free][:, ~free]
-        self.K_dd = K[~free][:, ~free]
         if kind == "amg":
             import pyamg
 
+            Kff = Kff.tocsr()
             B = rigid_body_modes(basis)[free]
             self._ml = pyamg.smoothed_aggregation_solver(Kff, B=B, symmetry="symmetric")
             self._Kff = Kff
@@ -204,7 +215,9 @@ def newton_path(assembler, bc, load_factors, basis, options: NewtonOptions = DEF
     out = {k: [] for k in keys}
     s_done, history = 0.0, []  # (load factor, path stiffness) of every converged sub-step
     prev = (0.0, u)  # the previous converged state, for the secant predictor
-    cache = {"factorisations": 0}  # the last factorised tangent
+    pattern = getattr(assembler, "pattern", None)  # K's CSR pattern, fixed for the path
+    cond = Condensation(pattern.indptr, pattern.indices, free) if pattern is not None else None
+    cache = {"factorisations": 0, "condensation": cond}  # and the last factorised tangent
     label = law_label(assembler)
     for step, s_target in enumerate(load_factors, start=1):
         budget = _Budget(options, step, s_target)
@@ -241,9 +254,14 @@ def newton_path(assembler, bc, load_factors, basis, options: NewtonOptions = DEF
                 out["factorisations"] = cache["factorisations"]
                 err.partial = out  # the converged steps before the failure
                 raise err
-        kin = assembler.kinematics(u)
+        state = info.get("state")  # the converged Trial at u: its F and R_int, not recomputed
+        if state is not None and state.u is u:
+            kin, f_int = state.kin, state.r_int
+        else:
+            kin = assembler.kinematics(u)
+            f_int = assembler.internal_force(kin)
         out["u"].append(u.copy())
-        out["f_int"].append(assembler.internal_force(kin))
+        out["f_int"].append(f_int)
         out["iterations"].append(budget.iterations)
         out["seconds"].append(time.perf_counter() - budget.t0)
         out["cutbacks"].append(cutbacks)
@@ -251,7 +269,7 @@ def newton_path(assembler, bc, load_factors, basis, options: NewtonOptions = DEF
         out["stiffness"].append(info["stiffness"])
         out["min_detF"].append(float(kin.detF.min()))
         out["residual"].append(info["residual"])
-        out["stretch"].append(principal_stretch_range(assembler, u))
+        out["stretch"].append(principal_stretch_range(assembler, u, kin.F))
     out["initial_stiffness"] = history[0][1] if history else None
     out["history"] = history
     out["factorisations"] = cache["factorisations"]
@@ -293,7 +311,8 @@ def _newton_step(assembler, bc, free, u0, s, basis, options, guess, cache, budge
             R = cur.r_int - f_ext
             if lin is None or refresh:
                 K_t = assembler.tangent(cur.kin)
-                lin, fresh = TangentSystem(K_t, free, options.solver, basis), True
+                lin = TangentSystem(K_t, free, options.solver, basis, cache.get("condensation"))
+                fresh = True
                 cache["factorisations"] += 1
             else:
                 fresh = False
@@ -335,6 +354,7 @@ def _newton_step(assembler, bc, free, u0, s, basis, options, guess, cache, budge
         if info["residual"] <= options.rtol and np.allclose(cur.u[~free], target, rtol=0,
                                                              atol=atol):
             info["stiffness"] = path_stiffness(lin, bc, free)
+            info["state"] = cur
             cache["lin"] = lin
             return True, cur.u, info
         # lagged tangent: keep it while it contracts the residual fast enough
