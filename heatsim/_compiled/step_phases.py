@@ -17,6 +17,16 @@ bits on 1, 2 or more threads and in the serial copy (tests/heatsim/realtime/test
   any number of chunks, with no atomic and no race. The temperature ``T0 + s theta`` (s = 1;
   for steady heat ``T0 + q_c u`` with the unit response u, s = q_c) is formed on the fly
   (``1.0 * x == x``).
+* ``springs``: the edge springs of closure M (docs/MODEL.md §4 M), ``s_e = k_s (L_e - L0_e) / L_e``
+  times ``d_e = P_b - P_a``, subtracted at end a and added at end b, over the same chunks and in
+  the same edge order as ``force`` (the chunks carry the rest lengths L0 as their per-entry
+  ``k_entry``, or as ``k0`` when every edge has the same): the order of the signed-incidence
+  product of ``heatsim.dynamics.forces.spring_forces``.
+* ``target``: closure T's force ``g_i = kappa_i (P_i - P*_i)`` with the targets
+  ``P*_i = X_i + S theta_i d_i`` (docs/MODEL.md §4 T), ``theta_i = max(0, (T_i - T0) /
+  (T_c - T0))`` (its square root with the energy map), ``T_i = T0 + s fld_i`` as in ``force``,
+  ``d_i`` the step's load direction or ``sgn n_i`` (rest normals oriented with the load); the
+  targets are the rest points when S = 0 or T_c = T0. Per node, over fixed blocks.
 * ``update``: the tether ``kappa (P - X)`` of closure A (§4 A), Eq. 22 (or symplectic Euler)
   with the supports pinned and the displacement-controlled contact placed at its target;
   per block: max |V|^2 and its first node, max |P - P_ref|^2 (geometry refresh test, §5),
@@ -38,7 +48,8 @@ import math
 
 from heatsim._compiled._jit import jit_pair, prange
 
-__all__ = ["BLOCK", "RED_COLUMNS", "sweep_s", "sweep_p", "force_s", "force_p", "update_s",
+__all__ = ["BLOCK", "RED_COLUMNS", "sweep_s", "sweep_p", "force_s", "force_p", "springs_s",
+           "springs_p", "target_s", "target_p", "update_s",
            "update_p", "finish_s", "finish_p", "n_blocks"]
 
 #: nodes per block of the node passes (fixed: reductions are combined in block order)
@@ -112,6 +123,72 @@ def _force(P, fld, sc, T0, chunks, g, nodes, full):  # pragma: no cover - compil
                 g[b, 0] += f0
                 g[b, 1] += f1
                 g[b, 2] += f2
+
+
+def _springs(P, k_s, chunks, g, nodes, full):  # pragma: no cover - compiled
+    cptr, ea, eb, ek, fl, nptr, k_mode, k0, _kv = chunks
+    single = cptr.shape[0] == 2
+    for r in prange(cptr.shape[0] - 1):
+        for ii in range(nptr[r], nptr[r + 1]):
+            i = ii if full else nodes[ii]
+            g[i, 0] = 0.0
+            g[i, 1] = 0.0
+            g[i, 2] = 0.0
+        for q in range(cptr[r], cptr[r + 1]):
+            a = ea[q]
+            b = eb[q]
+            d0 = P[b, 0] - P[a, 0]
+            d1 = P[b, 1] - P[a, 1]
+            d2 = P[b, 2] - P[a, 2]
+            L = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            L0 = ek[q] if k_mode == 1 else k0
+            s = k_s * (L - L0) / L
+            f0 = s * d0
+            f1 = s * d1
+            f2 = s * d2
+            fq = 3 if single else fl[q]
+            if fq & 1:
+                g[a, 0] -= f0
+                g[a, 1] -= f1
+                g[a, 2] -= f2
+            if fq & 2:
+                g[b, 0] += f0
+                g[b, 1] += f1
+                g[b, 2] += f2
+
+
+def _target(P, fld, sc, T0, X, kappa, c, S, e, emap, normal, n0, g, nn, nodes,
+            full):  # pragma: no cover - compiled
+    dTc = (T0 + sc * fld[c]) - T0
+    flat = S == 0.0 or dTc == 0.0
+    sgn = 1.0
+    if normal and not e[0] * n0[c, 0] + e[1] * n0[c, 1] + e[2] * n0[c, 2] >= 0.0:
+        sgn = -1.0
+    nblk = (nn + BLOCK - 1) // BLOCK
+    for blk in prange(nblk):
+        hi = min(nn, (blk + 1) * BLOCK)
+        for ii in range(blk * BLOCK, hi):
+            i = ii if full else nodes[ii]
+            a = 0.0
+            if not flat:
+                th = ((T0 + sc * fld[i]) - T0) / dTc
+                if th < 0.0:
+                    th = 0.0
+                if emap:
+                    th = math.sqrt(th)
+                a = S * th
+            if normal:
+                d0 = sgn * n0[i, 0]
+                d1 = sgn * n0[i, 1]
+                d2 = sgn * n0[i, 2]
+            else:
+                d0 = e[0]
+                d1 = e[1]
+                d2 = e[2]
+            k = kappa[i]
+            g[i, 0] = k * (P[i, 0] - (X[i, 0] + a * d0))
+            g[i, 1] = k * (P[i, 1] - (X[i, 1] + a * d1))
+            g[i, 2] = k * (P[i, 2] - (X[i, 2] + a * d2))
 
 
 def _update(P, V, g, nodes_c, tether, c, F, kin, target, tv, dt, P_ref, nn, nodes, full,
@@ -255,5 +332,7 @@ def _finish(P, V, g, R, v2, pinned, c, F, kin, fld, sc, mode_field, theta, T, T0
 
 sweep_s, sweep_p = jit_pair(_sweep)
 force_s, force_p = jit_pair(_force)
+springs_s, springs_p = jit_pair(_springs)
+target_s, target_p = jit_pair(_target)
 update_s, update_p = jit_pair(_update)
 finish_s, finish_p = jit_pair(_finish)

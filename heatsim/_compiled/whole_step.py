@@ -7,10 +7,12 @@ phases over the stepped nodes (all of them, or an active region with its frozen 
 
 1. heat (Eq. 9-12) on ``theta = T - T0`` (supports hold 0: their gain is 0): Jacobi
    ``x += omega/K_ii (b - K x)``, Gauss-Seidel / SOR in place in node order (serial), explicit
-   sub-steps ``x += h/C (Q - K x)``, or the steady field ``theta = q_c u`` (unit response u);
+   sub-steps ``x += h/C (Q - K x)``, the steady field ``theta = q_c u`` (unit response u), or
+   nothing (closure M, no heat);
 2. the thermal force (Eq. 17-19) in one pass over the edges, f_e added to both ends (F2),
-   each chunk of nodes adding the edges of its own nodes in edge order, plus the tether
-   ``kappa (P - X)`` of closure A (§4 A);
+   each chunk of nodes adding the edges of its own nodes in edge order (or closure M's edge
+   springs, the same pass with the spring force), plus the tether ``kappa (P - X)`` of closure
+   A (§4 A; M's optional tether);
 3. the Eq. 22 / symplectic update with the supports pinned, the displacement-controlled
    contact (when kinematic), the speed guard ``|V| dt <= L_min`` (§5), the geometry refresh
    test ``max |P - P_ref| > refresh_tol * Lbar`` (§5), every ``every`` steps the state guards
@@ -33,12 +35,19 @@ Argument groups (plain tuples, typed by the builders below; the caller is
 ``heatsim.realtime.fused.FusedStepper``):
 
 * ``heat = (mode, sweeps, omega, n_sub, indptr, indices, data, diag_slot, gain, unit, theta,
-  work, T, T0)``: mode 0 Jacobi, 1 Gauss-Seidel, 2 explicit, 3 steady; K ``(n, n)`` CSR
+  work, T, T0)``: mode 0 Jacobi, 1 Gauss-Seidel, 2 explicit, 3 steady, 4 none (closure M:
+  no heat, T = T0; K an empty placeholder); K ``(n, n)`` CSR
   arrays (W/K); ``diag_slot`` ``(n,)`` positions of K_ii; ``gain`` ``(n,)`` per-node factor
   (omega/K_ii, 1, h/C or 1 on free stepped nodes, 0 elsewhere); ``unit`` ``(n,)`` steady unit
   response; ``theta``, ``work`` ``(n,)`` field and ping-pong buffer; T ``(n,)`` output (K);
 * ``chunks``: the edge lists of the force phase per chunk of nodes (``edge_chunks``; see
-  ``heatsim._compiled.step_phases``);
+  ``heatsim._compiled.step_phases``); for the springs their conductivity slots carry the rest
+  lengths L0 (m);
+* ``form = (kind, k_s, S, e, emap, normal, n0)``: the force phase, `FORCE_KINDS` (0 the
+  thermal force, 1 the edge springs of closure M with stiffness k_s, N/m; 2 closure T's
+  ``kappa (P - P*)`` with the tether's kappa, per drive row the target amplitude S ``(m,)``
+  (m) and the load direction e ``(m, 3)``, the energy map and the "normal" direction flags and
+  the rest normals n0 ``(n, 3)``; see ``heatsim._compiled.step_phases``);
 * ``nodes = (X, inv_m, gamma, pinned, symplectic)`` and ``state = (P, V, g, R, v2)`` as in
   ``heatsim._compiled.steps``; ``tether = (on, kappa)``: closure A's ``kappa`` ``(n,)`` (N/m);
 * ``drive = (c, F, q, target, target_velocity, kinematic, dt, area_c, mass_c, gamma_c,
@@ -88,6 +97,10 @@ from heatsim._compiled.step_phases import (
     force_p,
     force_s,
     n_blocks,
+    springs_p,
+    springs_s,
+    target_p,
+    target_s,
     sweep_p,
     sweep_s,
     update_p,
@@ -95,13 +108,16 @@ from heatsim._compiled.step_phases import (
 )
 from heatsim._compiled.steps import forward_euler_step, symplectic_euler_step
 
-__all__ = ["HAVE_NUMBA", "HEAT_MODES", "OK", "UNSTABLE", "REFRESH", "whole_steps",
+__all__ = ["HAVE_NUMBA", "HEAT_MODES", "FORCE_KINDS", "OK", "UNSTABLE", "REFRESH", "whole_steps",
            "whole_steps_par",
            "whole_steps_numpy", "heat_group", "edge_chunks", "edges_group", "limits_group",
            "reduction_rows", "BLOCK"]
 
 #: heat phase of the kernel by the heat solve's declared ``fused_form``
-HEAT_MODES = {"jacobi": 0, "gauss_seidel": 1, "explicit": 2, "steady": 3}
+HEAT_MODES = {"jacobi": 0, "gauss_seidel": 1, "explicit": 2, "steady": 3, "none": 4}
+#: force phase of the kernel (``form``, module docstring): the thermal force of Eq. 17-19, the
+#: edge springs of closure M, or the tether to closure T's targets
+FORCE_KINDS = {"thermal": 0, "springs": 1, "target": 2}
 #: flags in out[1]
 OK, UNSTABLE, REFRESH = 0, 1, 2
 
@@ -123,12 +139,14 @@ def _gauss_seidel(Kp, Ki, Kd, diag_slot, hg, theta, sweeps, omega, nn, nodes, fu
             theta[i] = (1.0 - omega) * theta[i] + omega * acc / Kd[diag_slot[i]]
 
 
-def _whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, limits, log,
-                 guard, red, out):  # pragma: no cover - compiled
+def _whole_steps(n_steps, heat, chunks, form, nodes_c, tether, state, drive, region, limits,
+                 log, guard, red, out):  # pragma: no cover - compiled
     """``n_steps`` steps of the §2 loop in place (groups: module docstring).
     out = [steps done, flag (OK 0, UNSTABLE 1, REFRESH 2), fastest node, equilibrium,
     guard check failed]."""
     (mode, sweeps, omega, n_sub, Kp, Ki, Kd, diag_slot, hg, u, theta, work, T, T0) = heat
+    f_kind, k_s, t_S, t_dir, t_emap, t_normal, t_n0 = form
+    kappa_t = tether[1]
     P, V, g, R, v2 = state
     X, _inv_m, _gamma, pinned, _symplectic = nodes_c
     c, Fs, qs, tgts, tvs, kin, dt, area_c, mass_c, gamma_c, off = drive
@@ -171,11 +189,17 @@ def _whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, l
         elif mode == 1:
             _gauss_seidel(Kp, Ki, Kd, diag_slot, hg, theta, sweeps, omega, nn, nodes, full, c,
                           Qc)
-        else:
+        elif mode == 3:
             fld = u
             sc = qc
-        # 2. thermal force; 3. tether and update
-        _FORCE(P, fld, sc, T0, chunks, g, nodes, full)
+        # 2. thermal force (or closure M's springs, or closure T's targets); 3. tether, update
+        if f_kind == 0:
+            _FORCE(P, fld, sc, T0, chunks, g, nodes, full)
+        elif f_kind == 1:
+            _SPRINGS(P, k_s, chunks, g, nodes, full)
+        else:
+            _TARGET(P, fld, sc, T0, X, kappa_t, c, t_S[j], t_dir[j], t_emap, t_normal, t_n0, g,
+                    nn, nodes, full)
         _UPDATE(P, V, g, nodes_c, tether, c, F, kin, tgts[j], tvs[j], dt, P_ref, nn, nodes,
                 full, want_speed, masses, check, red)
         vmax = -1.0
@@ -245,19 +269,22 @@ def _whole_steps(n_steps, heat, chunks, nodes_c, tether, state, drive, region, l
 
 
 # the driver's phases: the serial copies, and a second driver on the parallel ones
-_SWEEP, _FORCE, _UPDATE, _FINISH = sweep_s, force_s, update_s, finish_s
+_SWEEP, _FORCE, _SPRINGS, _TARGET = sweep_s, force_s, springs_s, target_s
+_UPDATE, _FINISH = update_s, finish_s
 whole_steps = jit(_whole_steps)
 whole_steps_par = jit_variant(_whole_steps, "par", _SWEEP=sweep_p, _FORCE=force_p,
-                              _UPDATE=update_p, _FINISH=finish_p)
+                              _SPRINGS=springs_p, _TARGET=target_p, _UPDATE=update_p,
+                              _FINISH=finish_p)
 
 
-def whole_steps_numpy(n_steps, heat, edges, nodes_c, tether, state, drive, region, limits,
-                      log, guard, out, incidence):
+def whole_steps_numpy(n_steps, heat, edges, form, nodes_c, tether, state, drive, region,
+                      limits, log, guard, out, incidence):
     """Numpy twin of :func:`whole_steps` (vectorised over all nodes and edges; the region acts
     through the zero gains and the pinned mask). ``edges = (i, j, k_edge, k_node, literal)``
     (``edges_group``); incidence: ``(n, n_e)`` CSR of ones."""
     (mode, sweeps, omega, n_sub, Kp, Ki, Kd, diag_slot, hg, u, theta, _work, T, T0) = heat
     ei, ej, ke, kv, literal = edges
+    f_kind, k_s, t_S, t_dir, t_emap, t_normal, t_n0 = form
     X, inv_m, gamma, pinned, symplectic = nodes_c
     on, kappa = tether
     P, V, g, R, v2 = state
@@ -298,16 +325,32 @@ def whole_steps_numpy(n_steps, heat, edges, nodes_c, tether, state, drive, regio
         elif mode == 2:
             for _w in range(n_sub):
                 theta += hg * (b - K @ theta)
-        else:
+        elif mode == 3:
             np.multiply(qc, u, out=theta)
         np.add(T0, theta, out=T)
         dvec = P[ej] - P[ei]
         L2 = np.einsum("ij,ij->i", dvec, dvec)
-        if literal:
-            cc = (kv[ei] * T[ei] - kv[ej] * T[ej]) / L2
+        if f_kind == 1:  # closure M: ke holds the rest lengths, incidence is signed
+            L = np.sqrt(L2)
+            g[:] = incidence @ ((k_s * (L - ke) / L)[:, None] * dvec)
+        elif f_kind == 2:  # closure T: the tether to the targets (as TargetDisplacement)
+            S, e = float(t_S[j]), t_dir[j]
+            dTc = T[c] - T0
+            Pstar = X
+            if not (S == 0.0 or dTc == 0.0):
+                th = np.clip((T - T0) / dTc, 0.0, None)
+                if t_emap:
+                    th = np.sqrt(th)
+                if t_normal:
+                    d = (1.0 if float(np.dot(e, t_n0[c])) >= 0.0 else -1.0) * t_n0
+                else:
+                    d = e[None, :]
+                Pstar = X + (S * th)[:, None] * d
+            g[:] = kappa[:, None] * (P - Pstar)
+        elif literal:
+            g[:] = incidence @ (((kv[ei] * T[ei] - kv[ej] * T[ej]) / L2)[:, None] * dvec)
         else:
-            cc = (T[ei] - T[ej]) * ke / L2
-        g[:] = incidence @ (cc[:, None] * dvec)
+            g[:] = incidence @ (((T[ei] - T[ej]) * ke / L2)[:, None] * dvec)
         if on:
             g += kappa[:, None] * (P - X)
         np.negative(g, out=R)

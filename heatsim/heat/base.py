@@ -39,7 +39,7 @@ DEFAULT_SAFETY = 0.9
 #: Default refresh tolerance (fraction of the mean edge length) of the factorised solves.
 DEFAULT_REFRESH_TOL = 0.05
 #: The heat phases of the fused whole step a solve may declare as its ``fused_form``.
-FUSED_HEAT_FORMS = ("jacobi", "gauss_seidel", "explicit", "steady")
+FUSED_HEAT_FORMS = ("jacobi", "gauss_seidel", "explicit", "steady", "none")
 
 
 class HeatSolve(ABC):

@@ -11,8 +11,10 @@ __all__ = ["NullHeatSolve"]
 
 class NullHeatSolve(HeatSolve):
     """A heat solve that does nothing: T = T0 everywhere (the `HeatSolve` protocol of
-    docs/CONTRACT.md), for closures that declare ``uses_heat = False``. Not fused
-    (``fused_form = None``): such closures are stepped by the model's reference stepper.
+    docs/CONTRACT.md), for closures that declare ``uses_heat = False``. Fused as heat mode
+    "none" of the whole-step kernel (``fused_form = "none"``: no heat phase, T = T0), so such
+    a closure runs in the fused kernel when its force form is covered (closure M,
+    ``heatsim.realtime.fused``).
 
     Parameters
     ----------
@@ -20,6 +22,7 @@ class NullHeatSolve(HeatSolve):
     """
 
     kind = "none"
+    fused_form = "none"
 
     def __init__(self, n: int, T0: float = 0.0):
         self.n = int(n)
@@ -41,6 +44,10 @@ class NullHeatSolve(HeatSolve):
         """Count a step; the field does not change. Returns T ``(n,)``."""
         self.stats["steps"] += 1
         return self._T
+
+    def record_steps(self, steps: int, substeps: int = 1) -> None:
+        """Count `steps` steps taken by another stepper (the fused kernel), as `advance` would."""
+        self.stats["steps"] += int(steps)
 
     def explicit_bound(self, P=None) -> float:
         """inf: nothing to keep stable."""

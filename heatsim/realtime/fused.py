@@ -45,6 +45,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.sparse as sp
 
 from heatsim._compiled import whole_step as kernel
 from heatsim._compiled._jit import MAX_THREADS, get_num_threads, set_num_threads
@@ -59,8 +60,14 @@ __all__ = ["FusedStepper", "inverted_face", "HEAT_MODES", "CLOSURE_FORMS", "HAVE
 HAVE_NUMBA = kernel.HAVE_NUMBA
 #: heat phase of the kernel by the heat solve's ``fused_form``
 HEAT_MODES = kernel.HEAT_MODES
-#: force form of the kernel by the closure's ``fused_form``: the tether on or off
-CLOSURE_FORMS = {"thermal": False, "tethered": True}
+#: force phase of the kernel and the tether, by the closure's ``fused_form``: the thermal
+#: force of Eq. 17-19 (L), plus the tether (A); closure M's edge springs, with or without the
+#: tether (docs/MODEL.md §4 M)
+#: closure T's tether to its targets, with its kinematic contact placed at X_c + S_H F_hat
+#: (§4 T)
+CLOSURE_FORMS = {"thermal": ("thermal", False), "tethered": ("thermal", True),
+                 "springs": ("springs", False), "springs_tethered": ("springs", True),
+                 "target": ("target", False)}
 #: fewest stepped nodes for which ``threads >= 2`` runs the parallel phases (below, the
 #: start-up of a parallel loop costs more than it saves; docs/PERFORMANCE.md)
 PARALLEL_MIN_NODES = 8192
@@ -99,18 +106,37 @@ class FusedStepper:
         self.model = m = model
         heat = m.heat
         self.mode = HEAT_MODES[heat.fused_form]
+        self.heatless = self.mode == HEAT_MODES["none"]
         relaxation = self.mode in (HEAT_MODES["jacobi"], HEAT_MODES["gauss_seidel"])
         self.sweeps = int(heat.sweeps) if relaxation else 1
         self.omega = float(heat.omega) if relaxation else 1.0
         kern = m.kernel
         n, n_e = m.n, len(kern.edges)
-        literal = kern.anisotropy == "literal"
-        k = np.asarray(kern.k, float)
-        k_edge = np.zeros(n_e) if literal else np.broadcast_to(k, (n_e,))
-        k_node = np.broadcast_to(k, (n,)) if literal else np.zeros(n)
+        force_kind, self.tether = CLOSURE_FORMS[m.closure.fused_form]
+        self.springs = force_kind == "springs"
+        # closure T: the contact is placed (its reaction is the driving force K_H u), the
+        # heat lives on the rest geometry (assembled once, never refreshed by the motion)
+        self.placed = force_kind == "target"
+        self.rest = m.force_geometry_rest
+        self._n0 = np.ascontiguousarray(m.rest_normals, dtype=float)
+        self._t_flags = (m.options.energy_map, m.options.target_direction == "normal")
+        if self.springs:  # closure M: the edge slots carry the rest lengths (step_phases)
+            net = m.closure.springs
+            k_edge, k_node, literal = np.asarray(net.L0, float), np.zeros(n), False
+            if self.backend == "numba":  # L0 in the kernel's own arithmetic (x0^2 + x1^2 +
+                # x2^2 left to right, not einsum's order): L = L0 exactly at rest, no force
+                e0 = m.X[kern.edges[:, 1]] - m.X[kern.edges[:, 0]]
+                k_edge = np.sqrt((e0[:, 0] * e0[:, 0] + e0[:, 1] * e0[:, 1])
+                                 + e0[:, 2] * e0[:, 2])
+            self._form = (kernel.FORCE_KINDS["springs"], float(net.k_s))
+        else:
+            literal = kern.anisotropy == "literal"
+            k = np.asarray(kern.k, float)
+            k_edge = np.zeros(n_e) if literal else np.broadcast_to(k, (n_e,))
+            k_node = np.broadcast_to(k, (n,)) if literal else np.zeros(n)
+            self._form = (kernel.FORCE_KINDS[force_kind], 0.0)
         self._edges = kernel.edges_group(kern.edges, k_edge, k_node, literal)
         self._conductivity = (k_edge, k_node, literal)
-        self.tether = CLOSURE_FORMS[m.closure.fused_form]
         self._tether = (self.tether, np.ascontiguousarray(m.kappa, dtype=float))
         self.pinned = np.ascontiguousarray(~m.free)
         self._inv_m = 1.0 / m.masses
@@ -131,10 +157,16 @@ class FusedStepper:
         # forces gets its sources in one vectorised call; else one kernel call per step
         self._batch_source = (type(m.closure).source is Closure.source
                               and m.source.state_free)
+        # no heat (closure M): no source, no operator, T = T0; the limits never ask for a
+        # re-assembly (heatsim._compiled.whole_step, heat mode 4)
+        if self.heatless:
+            self._heat_group = self._null_heat_group(n)
+            self._limits = kernel.limits_group(m.X, math.inf, self.Lmin2)
         self._c = m.contact
         self._mass_c = float(m.masses[m.contact])
         self._gamma_c = float(m.damping[m.contact])
         self._one = (np.zeros((1, 3)), np.zeros(1), np.zeros((1, 3)), np.zeros((1, 3)))
+        self._no_target = (np.zeros(1), np.zeros((1, 3)))
         self._cap = 0
         self._grow(1)
         self.reached = self.guard_failed = False
@@ -149,7 +181,9 @@ class FusedStepper:
         self._no_guard = (0, *self._guard_arrays, 0.0, self._ek)
         self.stats = dict(calls=0, steps=0, refreshes=0, unit_solves=0)
         self._P_seen = self._ref_seen = None
-        self._incidence = m.mesh.incidence if self.backend == "numpy" else None
+        self._incidence = None
+        if self.backend == "numpy":  # the twin's edge sums: signed for the springs
+            self._incidence = m.closure.springs.D if self.springs else m.mesh.incidence
         self.set_region(None)
 
     @property
@@ -230,21 +264,31 @@ class FusedStepper:
 
             allowed = sorted(k for k, c in CLOSURES.items() if c.fused_form in CLOSURE_FORMS)
             return f"closure {closure.name!r} not fused (allowed: {allowed})"
-        if closure.kinematic_contact:
+        target = CLOSURE_FORMS[closure.fused_form][0] == "target"
+        if closure.kinematic_contact and not target:
             return f"closure {closure.name!r}: a kinematic contact is not fused"
-        if o.saturation:
+        if o.saturation or (target and model.params.T_sat is not None):
             return "saturation S not fused"
-        if o.edge_weighting != "unweighted":
+        if o.edge_weighting != "unweighted" and closure.uses_heat:
             return "edge_weighting 'weighted' not fused"
         heat = model.heat
         if _heat_form(heat) not in HEAT_MODES:
             kind = heat.kind if isinstance(heat, HeatSolve) else type(heat).__name__
             return (f"heat {kind!r} not fused (allowed: the heat solves that declare a "
                     f"fused_form: relaxation, explicit, steady)")
-        if model.force_geometry_rest:
+        if model.force_geometry_rest and not target:  # T's forces do not use the geometry
             return "geometry 'rest' for the forces not fused"
         return ""
     # -- heat operator state --------------------------------------------------------------
+    def _null_heat_group(self, n: int) -> tuple:
+        """The heat group of heat mode 4 (no heat): an empty K, zero gains, theta = 0."""
+        K = sp.csr_matrix((n, n))
+        K.indptr = K.indptr.astype(np.int32)  # the index type of the assembled operators
+        K.indices = K.indices.astype(np.int32)
+        return kernel.heat_group(HEAT_MODES["none"], 1, 1.0, 1, K, np.zeros(n, dtype=np.int64),
+                                 np.zeros(n), self._u, self._theta, self._work, self._T,
+                                 self.T0)
+
     def _heat(self, dt, op=None):
         """(heat group, n_sub) for the operator `op` (default: the current one) and dt (cached
         per operator version, and per dt for explicit sub-steps)."""
@@ -305,14 +349,22 @@ class FusedStepper:
         kin = target is not None
         if kin and n_steps != 1:
             raise ParameterError("n_steps: displacement control advances one step per call")
+        if self.placed and not kin and n_steps > 1:  # each step places the contact anew
+            rows = np.repeat(np.asarray(force, dtype=float).reshape(1, 3), int(n_steps), axis=0)
+            self.drive(dt, rows)
+            return self.model.state.reaction.copy()
         Fs, qs, tgts, tvs = self._one
         Fs[0] = np.asarray(force, dtype=float).reshape(3)
         if kin:
             tgts[0] = np.asarray(target, dtype=float).reshape(3)
             tvs[0] = np.asarray(target_velocity, dtype=float).reshape(3)
         F = Fs[0]
-        self._run(float(dt), int(n_steps), Fs, qs, tgts, tvs, kin, False, None,
-                  math.sqrt(float(F @ F)), self._no_guard)
+        F_mag = math.sqrt(float(F @ F))
+        if self.placed and not kin:
+            tgts[:], tvs[:] = self._placement(Fs, F_mag, float(dt))
+            kin = True
+        self._run(float(dt), int(n_steps), Fs, qs, tgts, tvs, kin, False, None, F_mag,
+                  self._no_guard)
         return self.model.state.reaction.copy()
 
     def drive(self, dt: float, forces, targets=None, velocities=None, *, speed: bool = False,
@@ -369,6 +421,9 @@ class FusedStepper:
             self._ek[0] = -1.0 if prev is None else prev
             guard = (int(guard_every), *self._guard_arrays,
                      self.model.guard.energy_floor(float(dt)), self._ek)
+        if self.placed and not kin:  # closure T: the contact placed at X_c + S_H F_hat
+            targets, velocities = self._placement(forces, F_mag, float(dt))
+            kin = True
         if k == 1:  # one row would be read as "the same row for every step"
             Fs, q1, tgts, tvs = self._one
             Fs[0], q1[0], tgts[0], tvs[0] = forces[0], qs[0], targets[0], velocities[0]
@@ -380,7 +435,7 @@ class FusedStepper:
         finally:
             if guard_every:
                 self.model.guard.energy_prev = self._ek[0] if self._ek[0] >= 0.0 else None
-        if not kin:
+        if not kin or self.placed:  # the applied force (T: the force that places the contact)
             self.log_force[:done] = forces[:done]
         return done
 
@@ -397,10 +452,11 @@ class FusedStepper:
         st = m.state
         c = self._c
         multi = Fs.shape[0] > 1
-        per_step_q = not self._batch_source or (not multi and self._source_per_step())
+        per_step_q = not self.heatless and (not self._batch_source
+                                            or (not multi and self._source_per_step()))
         f_log, p_log, s_log = self._log
         eq_every, eq_f, eq_v = eq if eq is not None else (0, 0.0, 0.0)
-        if heat.theta is not self._theta:
+        if not self.heatless and heat.theta is not self._theta:
             self._theta[:] = heat.theta
         self.reached = self.guard_failed = False
         out = self._out
@@ -409,42 +465,29 @@ class FusedStepper:
             set_num_threads(self._threads)
         chunks = self._chunks_for(self._threads if par else 1) if self.backend == "numba" \
             else None
+        t_S, t_dir = self._target_rows(Fs, F_mag) if self.placed else self._no_target
+        form = (*self._form, t_S, t_dir, *self._t_flags, self._n0)
         done_total = 0
         while done_total < k:
             P, V = st.P, st.V
-            op = heat.operator
-            if P is not self._P_seen or out[1] == kernel.REFRESH or op.P_ref is not self._ref_seen:
-                # the kernel tracks the motion since the last assembly (flag REFRESH), so
-                # the O(N) test of the heat solve runs only when it may trigger
-                if heat.refresh(P):
-                    self.stats["refreshes"] += 1
-                    op = heat.operator
-                self._P_seen, self._ref_seen = P, op.P_ref
-                out[1] = kernel.OK
-            if op is not self._limits_op:
-                self._limits = kernel.limits_group(op.P_ref, op.refresh_distance2, self.Lmin2)
-                self._limits_op = op
             j = done_total if multi else 0
-            if per_step_q or not multi:  # the source of this call's force (as model.step)
-                F = Fs[j]
-                Fm = float(F_mag[j]) if multi else float(F_mag)
-                qs[j] = m.closure.source(F, Fm, P, V)
-            heat_g, n_sub = self._heat(dt, op)
-            if self.mode == 3 and self._u_version != op.version:
-                self._unit_response(P, op.version)
+            if self.heatless:
+                heat_g, n_sub, area_c = self._heat_group, 1, 0.0
+            else:
+                heat_g, n_sub, area_c = self._heat_for_call(P, V, dt, out, per_step_q, multi,
+                                                            Fs, F_mag, qs, j)
             n = 1 if per_step_q else k - done_total
-            drive = (c, Fs, qs, tgts, tvs, kin, dt, op.areas[c], self._mass_c, self._gamma_c,
-                     j)
+            drive = (c, Fs, qs, tgts, tvs, kin, dt, area_c, self._mass_c, self._gamma_c, j)
             log = (f_log, p_log, s_log, want_speed, eq_every, st.n_steps, eq_f, eq_v)
             state = (P, V, self._g, st.R, st.v2)
             if self.backend == "numba":
                 steps = kernel.whole_steps_par if par else kernel.whole_steps
-                steps(n, heat_g, chunks, self._nodes, self._tether, state, drive, self._region[0],
-                      self._limits, log, guard, self._red, out)
+                steps(n, heat_g, chunks, form, self._nodes, self._tether, state, drive,
+                      self._region[0], self._limits, log, guard, self._red, out)
             else:
-                kernel.whole_steps_numpy(n, heat_g, self._edges, self._nodes, self._tether,
-                                         state, drive, self._region, self._limits, log, guard,
-                                         out, self._incidence)
+                kernel.whole_steps_numpy(n, heat_g, self._edges, form, self._nodes,
+                                         self._tether, state, drive, self._region, self._limits,
+                                         log, guard, out, self._incidence)
             done = int(out[0])
             self._record(done, dt, n_sub, kin, Fs, j, multi)
             done_total += done
@@ -456,6 +499,53 @@ class FusedStepper:
                 self.reached, self.guard_failed = bool(out[3]), bool(out[4])
                 break
         return done_total
+
+    def _heat_for_call(self, P, V, dt, out, per_step_q, multi, Fs, F_mag, qs, j):
+        """Before a kernel call: the heat operator refreshed when the motion asks for it, the
+        limits of its geometry, this call's source (as model.step) and the steady unit
+        response; returns (heat group, sub-steps, contact area)."""
+        m = self.model
+        heat = m.heat
+        geom = m.X if self.rest else P  # closure T: the heat on the rest geometry
+        op = heat.operator
+        if P is not self._P_seen or out[1] == kernel.REFRESH or op.P_ref is not self._ref_seen:
+            # the kernel tracks the motion since the last assembly (flag REFRESH), so
+            # the O(N) test of the heat solve runs only when it may trigger
+            if heat.refresh(geom):
+                self.stats["refreshes"] += 1
+                op = heat.operator
+            self._P_seen, self._ref_seen = P, op.P_ref
+            out[1] = kernel.OK
+        if op is not self._limits_op:
+            self._limits = kernel.limits_group(
+                op.P_ref, math.inf if self.rest else op.refresh_distance2, self.Lmin2)
+            self._limits_op = op
+        if per_step_q or not multi:  # the source of this call's force (as model.step)
+            Fm = float(F_mag[j]) if multi else float(F_mag)
+            qs[j] = m.closure.source(Fs[j], Fm, P, V)
+        heat_g, n_sub = self._heat(dt, op)
+        if self.mode == 3 and self._u_version != op.version:
+            self._unit_response(geom, op.version)
+        return heat_g, n_sub, op.areas[self._c]
+
+    def _target_rows(self, Fs, F_mag) -> tuple:
+        """Closure T's target amplitude S_H = |F| / K_H ``(m,)`` and direction F / |F|
+        ``(m, 3)`` (0 for F = 0) per drive row, as ``TargetDisplacement.contact_target``."""
+        Fm = np.atleast_1d(np.asarray(F_mag, dtype=float))
+        nz = Fm != 0.0
+        S = np.where(nz, self.model.source.displacement(Fm), 0.0)
+        e = np.zeros_like(Fs)
+        e[nz] = Fs[nz] / Fm[nz, None]
+        return np.ascontiguousarray(S), np.ascontiguousarray(e)
+
+    def _placement(self, Fs, F_mag, dt) -> tuple:
+        """Closure T's kinematic contact for force rows Fs ``(m, 3)``: targets X_c + S_H F_hat
+        and velocities (target - previous position) / dt, the previous position being the
+        contact now for the first row and the previous row's target after it."""
+        S, e = self._target_rows(Fs, F_mag)
+        tg = self.model.X[self._c] + S[:, None] * e
+        prev = np.concatenate([self.model.state.P[self._c][None, :], tg[:-1]])
+        return tg, (tg - prev) / dt
 
     def _source_per_step(self) -> bool:
         """A state-dependent source (self-consistent S) is re-evaluated every step."""
@@ -474,13 +564,14 @@ class FusedStepper:
         st.g = self._g
         st.imax = int(self._out[2])
         last = (j + done - 1) if multi else 0
-        if kin:
+        if kin and not self.placed:
             st.reaction = self._log[0][last].copy()
         else:
             st.reaction = Fs[last].copy()
         heat = m.heat
         heat.record_steps(done, n_sub)
-        heat.set_theta(self._theta)
+        if not self.heatless:
+            heat.set_theta(self._theta)
         stats = self.stats
         stats["calls"] += 1
         stats["steps"] += done

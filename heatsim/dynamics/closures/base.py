@@ -23,7 +23,8 @@ Interface (all vectorised, arrays ``(n,)`` or ``(n, 3)``):
   (the heat solve of ``heat=None``), ``transient_heat_only`` (steady heat rejected),
   ``saturation`` (combines with the S flag), ``fused_form`` (the fused kernel's force form
   that computes exactly this g: "thermal" = g^th, "tethered" = g^th + kappa (P - X); None =
-  not fused).
+  not fused; "springs" = closure M's edge springs, "springs_tethered" = the springs plus
+  kappa (P - X); "target" = closure T's kappa (P - P*) with its contact placed).
 
 Closures: L literal, A tethered (default), T target displacement, E edge springs,
 W energy-limited source, M mass-spring baseline; saturation S is a flag of the force kernel

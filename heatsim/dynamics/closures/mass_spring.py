@@ -38,6 +38,9 @@ class MassSpring(Closure):
 
     uses_heat = False
     restoring = True
+    #: the fused kernel's spring phase (heatsim.realtime.fused); "springs_tethered" on an
+    #: instance whose tether is on
+    fused_form = "springs"
 
     def __init__(self, ctx):
         super().__init__(ctx)
@@ -45,6 +48,8 @@ class MassSpring(Closure):
         self.k_s, self.D, self.L0, self.K_s = (self.springs.k_s, self.springs.D,
                                                self.springs.L0, self.springs.K_s)
         self.tether = ctx.params.K_c is not None
+        if self.tether:
+            self.fused_form = "springs_tethered"
         self._zero = np.zeros_like(ctx.X)
 
     def source(self, F_vec, F_mag, P, V) -> float:

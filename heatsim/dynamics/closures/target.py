@@ -20,6 +20,7 @@ class TargetDisplacement(Closure):
 
     rest_geometry = True
     kinematic_contact = True
+    fused_form = "target"  # heatsim.realtime.fused: the tether to the targets, contact placed
     saturation = True
 
     def __init__(self, ctx):

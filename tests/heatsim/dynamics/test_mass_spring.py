@@ -14,7 +14,6 @@ from heatsim.model import HeatAnalogyModel
 from heatsim.model.mass_spring import mass_spring_model
 from heatsim.model.parameters import ModelOptions, ModelParameters
 from heatsim.model.protocols import StepHold
-from heatsim.model.stepper import ReferenceStepper
 from heatsim.realtime.fused import FusedStepper
 
 
@@ -35,7 +34,8 @@ def _model(setup, K_c=40.0, k_s=30.0, **opt):
 def test_registered_and_built_without_heat(setup):
     """Closure M plugs in through its declarations: registered, a valid option, and a model
     built with closure="M" (no heat solve given) gets the no-op heat solve (uses_heat = False)
-    and the reference stepper (M declares no fused form)."""
+    and the fused kernel's spring phase (M declares fused_form "springs"; the tether on:
+    "springs_tethered")."""
     assert CLOSURES["M"] is MassSpring
     mesh, sup, c = setup
     with warnings.catch_warnings():
@@ -44,8 +44,10 @@ def test_registered_and_built_without_heat(setup):
                              ModelOptions(closure="M"))
     assert isinstance(m.closure, MassSpring)
     assert isinstance(m.heat, NullHeatSolve)
-    assert isinstance(m.stepper, ReferenceStepper)
-    assert "closure 'M' not fused" in FusedStepper.unsupported(m)
+    assert isinstance(m.stepper, FusedStepper)
+    assert FusedStepper.unsupported(m) == ""
+    assert m.closure.fused_form == "springs"
+    assert _model(setup, K_c=300.0).closure.fused_form == "springs_tethered"
 
 
 def test_spring_force_matches_edge_loop(setup):

@@ -127,6 +127,82 @@ def test_fused_displacement_control_matches_probe_step(sq, backend):
     _assert_same_state(ref, new)
 
 
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+@pytest.mark.parametrize("K_c", [None, 300.0], ids=["springs", "springs_tethered"])
+def test_fused_springs_match_model_step(sq, backend, K_c):
+    """Closure M (edge springs, no heat; with or without the tether) in the kernel's spring
+    phase against the reference stepper. Positions, velocities and T within 1e-12 relative;
+    g within 1e-12 k_s Lbar absolute: a spring force is k_s (L - L0) from positions, so a
+    one-ulp difference of L (about 1e-16 L) is k_s 1e-16 L of force, which at these small
+    strains is not small relative to g itself."""
+    mesh, sup, c = sq
+    k_s = 30.0
+    params = ModelParameters(mass=1e-3, damping=1.0, spring_stiffness=k_s, K_c=K_c)
+    ref, new = _pair(mesh, sup, c, params, closure="M")
+    fs = FusedStepper(new, backend=backend)
+    for _ in range(40):
+        ref.step(F, dt=1e-4)
+    fs.advance(F, 1e-4, n_steps=15)
+    fs.advance(F, 1e-4, n_steps=25)
+    assert new.n_steps == ref.n_steps == 40
+    assert new.heat.stats["steps"] == ref.heat.stats["steps"] == 40
+    assert np.abs(ref.P - ref.X).max() > 1e-6
+    assert_allclose(0.0, _rel(new.P - new.X, ref.P - ref.X), atol=RTOL)
+    assert_allclose(0.0, _rel(new.V, ref.V), atol=RTOL)
+    assert_allclose(new.T, ref.T, rtol=0, atol=0)
+    assert_allclose(new.g, ref.g, rtol=0, atol=RTOL * k_s * new.L_bar)
+
+
+TARGET_CASES = [dict(heat="steady"), dict(heat="relaxation"), dict(heat="explicit"),
+                dict(heat="steady", target_direction="normal", energy_map=True)]
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+@pytest.mark.parametrize("opts", TARGET_CASES, ids=lambda o: "-".join(str(v) for v in o.values()))
+def test_fused_target_matches_model_step(sq, opts, backend):
+    """Closure T (kinematic contact placed at X_c + S_H F_hat, heat on the rest geometry,
+    g = kappa (P - P*)) under a force ramp: single steps, several steps of one force, and a
+    batch of rows give the reference stepper's state and its reaction (the applied force)."""
+    mesh, sup, c = sq
+    ref, new = _pair(mesh, sup, c, ModelParameters(mass=1e-3, damping=1.0), closure="T",
+                     **opts)
+    assert isinstance(new.stepper, FusedStepper)
+    fs = FusedStepper(new, backend=backend)
+    dt = _dt(ref) if opts["heat"] == "explicit" else 1e-4
+    loads = [F * (1 + k / 40) for k in range(30)] + [F * 1.75] * 10
+    for load in loads:
+        ref.step(load, dt=dt)
+    for load in loads[:10]:
+        fs.advance(load, dt)
+    fs.drive(dt, np.array(loads[10:30]))
+    fs.advance(loads[30], dt, n_steps=10)
+    assert new.n_steps == ref.n_steps == 40
+    assert new.heat.stats["assemblies"] == ref.heat.stats["assemblies"] == 1  # rest geometry
+    assert np.abs(ref.P - ref.X).max() > 1e-5
+    assert_allclose(new.P[c], ref.P[c], rtol=RTOL)
+    assert_allclose(new.reaction, loads[-1], rtol=0)
+    _assert_same_state(ref, new)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_fused_target_displacement_control(sq, backend):
+    """Closure T displacement-controlled (model.step(probe=...)): same state, and the
+    reaction is the force K_H u that places the contact (docs/MODEL.md §8.17)."""
+    mesh, sup, c = sq
+    ref, new = _pair(mesh, sup, c, closure="T", heat="steady")
+    fs = FusedStepper(new, backend=backend)
+    dt = 1e-3
+    X_c = mesh.points[c]
+    for k in range(30):
+        probe = X_c + np.array([0.0, 0.0, -1e-5 * (k + 1)])
+        r_ref = ref.step(probe=probe, dt=dt)
+        r_new = fs.advance(new.K_H * (probe - X_c), dt, target=probe,
+                           target_velocity=(probe - new.P[c]) / dt)
+    assert_allclose(r_new, new.K_H * (probe - X_c), rtol=0)
+    assert_allclose(r_new, r_ref, rtol=RTOL, atol=RTOL * np.abs(r_ref).max())
+    _assert_same_state(ref, new)
+
+
 def test_fused_grid_mesh():
     """A rectangular net (Eq. 9) through the same kernel."""
     mesh = plane_grid(n_x=9, n_y=9)
@@ -142,10 +218,12 @@ def test_fused_grid_mesh():
 
 def test_unsupported_configuration_is_named(sq):
     mesh, sup, c = sq
-    _, m = _pair(mesh, sup, c, closure="T")
+    _, m = _pair(mesh, sup, c, closure="E")
     assert "closure" in FusedStepper.unsupported(m)
-    with pytest.raises(ParameterError, match="closure 'T'"):
+    with pytest.raises(ParameterError, match="closure 'E'"):
         FusedStepper(m)
+    _, m = _pair(mesh, sup, c, ModelParameters(T_sat=2.0), closure="T")  # saturated targets
+    assert FusedStepper.unsupported(m) == "saturation S not fused"
     _, m = _pair(mesh, sup, c, closure="A", heat="implicit")  # declares no fused form
     assert FusedStepper.unsupported(m).startswith("heat 'implicit' not fused")
     assert m.stepper is not None
