@@ -27,7 +27,6 @@ a law that gives only the full moduli is contracted in element chunks.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 
 from reference_fem.laws import ConstitutiveLaw, get_law
 from reference_fem.materials import Material, det3

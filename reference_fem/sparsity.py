@@ -1,4 +1,4 @@
-"""Sparsity patterns built once per mesh, so that each assembly only fills ``data`` (docs/FEM.md §2).
+"""Sparsity patterns built once per mesh, so that an assembly only fills ``data`` (docs/FEM.md §2).
 
 :class:`BlockPattern` is the CSR pattern of a vector field with 3 interleaved components per
 scalar DOF (DOF 3s + k is component k of scalar DOF s) on elements with N scalar DOFs each,
@@ -47,7 +47,7 @@ class BlockPattern:
         return int(self.indices.size)
 
     @classmethod
-    def from_elements(cls, scalar_dofs: np.ndarray, n_scalar: int) -> "BlockPattern":
+    def from_elements(cls, scalar_dofs: np.ndarray, n_scalar: int) -> BlockPattern:
         """The pattern of elements with scalar DOFs ``scalar_dofs (M, N)`` in [0, n_scalar)."""
         sd = np.asarray(scalar_dofs, dtype=np.int64)
         M, N = sd.shape

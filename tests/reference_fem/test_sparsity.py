@@ -8,7 +8,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import skfem
-from numpy.testing import assert_allclose
 from skfem.helpers import grad
 
 from heatsim.geometry.shapes import superquadric_trimesh, support_bottom, top_node
@@ -72,7 +71,8 @@ def test_block_pattern_equals_the_dof_level_construction(small_solid, order):
     K = skfem.asm(skfem.BilinearForm(lambda u, v, w: skfem.helpers.ddot(grad(u), grad(v))),
                   basis).tocsr()
     K.sort_indices()
-    assert K.nnz <= bp.nnz and bp.nnz == indices.size
+    assert K.nnz <= bp.nnz
+    assert bp.nnz == indices.size
     pat = bp.matrix(np.ones(bp.nnz))
     assert abs(pat.multiply(K != 0) - (K != 0)).max() == 0  # every skfem entry is in it
 
@@ -149,7 +149,8 @@ def test_condensation_gives_the_fancy_indexed_blocks(small_solid, order):
     for got, want in ((Kff, K[free][:, free].tocsc()), (Kfd, K[free][:, ~free]),
                       (Kdd, K[~free][:, ~free])):
         want.sort_indices()
-        assert got.format == want.format and got.shape == want.shape
+        assert got.format == want.format
+        assert got.shape == want.shape
         assert np.array_equal(got.indptr, want.indptr)
         assert np.array_equal(got.indices, want.indices)
         assert np.array_equal(got.data, want.data)
@@ -176,10 +177,12 @@ def test_energy_only_trial_completes_to_the_full_trial(small_solid):
     f = np.full(basis.N, 1e-3)
     full = ls.evaluate(asm, u, f, free, True)
     lazy = ls.evaluate(asm, u, f, free, True, with_force=False)
-    assert lazy.r_int is None and np.isnan(lazy.norm)
+    assert lazy.r_int is None
+    assert np.isnan(lazy.norm)
     assert lazy.energy == full.energy
     done = ls.complete(asm, lazy, f, free)
-    assert np.array_equal(done.r_int, full.r_int) and done.norm == full.norm
+    assert np.array_equal(done.r_int, full.r_int)
+    assert done.norm == full.norm
     assert ls.complete(asm, done, f, free) is done
     assert ls.evaluate(asm, -30 * u, f, free, True, with_force=False) == (
         "det F <= 0 at a quadrature point")
