@@ -104,7 +104,8 @@ class Condensation:
         self.free = free
         self.nnz = int(indices.size)
         self.n = n
-        rows, cols = _rows(np.asarray(indptr)), np.asarray(indices)
+        self._indptr, self._indices = np.asarray(indptr), np.asarray(indices)
+        rows, cols = _rows(self._indptr), self._indices
         nf, nd = int(free.sum()), int(n - free.sum())
         new = np.empty(n, dtype=np.int64)
         new[free] = np.arange(nf)
@@ -116,8 +117,12 @@ class Condensation:
         self._shapes = {"ff": (nf, nf), "fd": (nf, nd), "dd": (nd, nd)}
 
     def fits(self, K) -> bool:
-        """Whether ``K`` (CSR) has the pattern these maps were built for (shape and nnz)."""
-        return sp.isspmatrix_csr(K) and K.shape == (self.n, self.n) and K.nnz == self.nnz
+        """Whether ``K`` is CSR with the pattern these maps were built for."""
+        if not (sp.isspmatrix_csr(K) and K.shape == (self.n, self.n) and K.nnz == self.nnz):
+            return False
+        same = K.indices is self._indices and K.indptr is self._indptr
+        return same or (np.array_equal(K.indptr, self._indptr)
+                        and np.array_equal(K.indices, self._indices))
 
     def split(self, data: np.ndarray):
         """(K_FF as CSC, K_FD as CSR, K_DD as CSR) of the matrix with this pattern and ``data``."""

@@ -164,6 +164,10 @@ def test_condensation_gives_the_fancy_indexed_blocks(small_solid, order):
     K2.data[0] = 0.0
     K2.eliminate_zeros()
     assert not cond.fits(K2)
+    K3 = K.copy()  # same nnz, the last row's last entry (its diagonal, n - 1) moved to column 0
+    K3.indices[-1] = 0
+    assert not cond.fits(K3)
+    assert cond.fits(K.copy())  # equal pattern arrays, other objects
     assert not cond.fits(K.tocsc())
 
 
