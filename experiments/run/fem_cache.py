@@ -11,14 +11,21 @@ file that does not read back as a consistent FEMResult (truncated, garbage, arra
 wrong shape or not finite) is reported on stderr (one line, ``heatsim: FEM cache entry ...``:
 not a warning, which the solves' callers often silence), moved into ``<cache>/corrupt/`` with
 a UTC time stamp and counts as a miss: the solve is redone and the entry written again.
-A solve that fails before its first state is not cached; a nonlinear path that stops after
+One solve per key at a time: :func:`cached` holds ``<cache>/locks/<key>.lock``
+(``fcntl.flock``) while it looks the entry up, solves and writes, so that a second process
+posing the same problem (two runs of one shared pool, a calibration and the study that reads
+it) waits and then reads the entry instead of solving again; the lock goes with its process,
+so a holder that crashed or was killed blocks nobody. A solve that fails before its first
+state is not cached; a nonlinear path that stops after
 some keeps them (``info["stopped"]``, experiments.run.references.solve) and is cached like
 any other.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
+import fcntl
 import hashlib
 import importlib
 import importlib.util
@@ -26,6 +33,7 @@ import json
 import os
 import sys
 import warnings
+from collections.abc import Callable, Iterator
 from functools import lru_cache
 from importlib import metadata as _md
 from pathlib import Path
@@ -35,7 +43,10 @@ import numpy as np
 from experiments.atomic import atomic_save_npz, json_default
 from experiments.paths import check_name, inside
 
-__all__ = ["code_digest", "problem_key", "load_solve", "save_solve"]
+__all__ = ["code_digest", "problem_key", "load_solve", "save_solve", "solve_lock", "cached"]
+
+#: the folder of the per-key lock files, inside the cache folder
+LOCKS_DIR = "locks"
 
 _ARRAYS = ("force", "displacement", "surface_displacement", "newton_iterations",
            "load_factors", "contact_reaction", "support_reaction", "step_wall_times")
@@ -101,6 +112,38 @@ def problem_key(kind: str, problem) -> str:
                 load, "force", getattr(load, "displacement", ()))),
             getattr(load, "components", ""))
     return h.hexdigest()[:32]
+
+
+@contextlib.contextmanager
+def solve_lock(cache_dir, key: str) -> Iterator[None]:
+    """Hold ``<cache>/locks/<key>.lock`` (``fcntl.flock``, exclusive) inside the block: one
+    process at a time looks up, solves and writes the entry of ``key``; the others wait. The
+    kernel releases the lock when its process ends, however it ends."""
+    locks = inside(Path(cache_dir), LOCKS_DIR)
+    locks.mkdir(parents=True, exist_ok=True)
+    with open(inside(locks, f"{check_name(key, 'FEM cache key')}.lock"), "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def cached(cache_dir, key: str, solve: Callable[[], object]):
+    """The FEMResult of ``key``: read from the cache, else ``solve()`` (its warnings recorded,
+    the result stored, the warnings emitted again to the caller's filters, as an uncached
+    solve would), all under :func:`solve_lock`, so that concurrent callers solve once."""
+    with solve_lock(cache_dir, key):
+        res = load_solve(cache_dir, key)
+        if res is not None:
+            return res
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            res = solve()
+        save_solve(cache_dir, key, res, caught)
+    for w in caught:
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
+    return res
 
 
 def save_solve(cache_dir, key: str, res, caught=()) -> None:

@@ -31,9 +31,7 @@ and large-deformation studies all build their FEM through here.
 
 from __future__ import annotations
 
-import contextlib
 import time
-import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -257,22 +255,6 @@ def _solve_now(problem: FEMProblem, kind: str):
     raise ValueError(f"FEM kind must be one of {REFERENCE_KINDS}, got {kind!r}")
 
 
-@contextlib.contextmanager
-def _one_solver(cache_dir, key: str):
-    """Hold ``<cache>/locks/<key>.lock`` (fcntl.flock, released when the process ends): one
-    process at a time solves a problem; the others wait and then read its cache entry."""
-    import fcntl
-
-    locks = cache_dir / "locks"
-    locks.mkdir(parents=True, exist_ok=True)
-    with open(locks / f"{key}.lock", "a") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
-
-
 def solve(problem: FEMProblem, kind: str, cache: bool = True, partial: bool = False):
     """Solve ``problem`` by ``kind`` along its path; a FEMResult. ``cache``: read and write
     the FEM cache of the current run context (if it has one); a hit emits the solve's
@@ -284,17 +266,8 @@ def solve(problem: FEMProblem, kind: str, cache: bool = True, partial: bool = Fa
     if cache_dir is None:
         res = _solve_now(problem, kind)
     else:
-        key = fem_cache.problem_key(kind, problem)
-        with _one_solver(cache_dir, key):
-            res = fem_cache.load_solve(cache_dir, key)
-            if res is None:
-                with warnings.catch_warnings(record=True) as caught:
-                    warnings.simplefilter("always")
-                    res = _solve_now(problem, kind)
-                fem_cache.save_solve(cache_dir, key, res, caught)
-                for w in caught:  # to the caller's filters, as an uncached solve would
-                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno,
-                                           source=w.source)
+        res = fem_cache.cached(cache_dir, fem_cache.problem_key(kind, problem),
+                               lambda: _solve_now(problem, kind))
     stopped = res.info.get("stopped")
     if stopped and not partial:
         raise SolverError(stopped)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Callable
 
 import pandas as pd
 
@@ -61,7 +62,8 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
               run_fn=None, progress: bool = True, retry_failed: bool = False,
               command: list[str] | None = None,
               time_limit: float | None = None,
-              context: RunContext | None = None) -> pd.DataFrame:
+              context: RunContext | None = None, executor=None,
+              on_run: Callable[[str, str], None] | None = None) -> pd.DataFrame:
     """Run every scene of ``sweep`` not yet stored under ``out``; return runs.csv as a frame.
 
     After the runs, the finishing step of each study in the sweep (experiments.studies.kinds)
@@ -89,18 +91,27 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, workers: int = 1, dask=None,
     context : RunContext, optional
         Where runs find calibration records and cache FEM solves (default: results/calibration,
         no cache).
+    executor : optional
+        An executor owned by the caller (``map_unordered``, experiments.sweep.executors; a
+        lane of experiments.sweep.shared.SharedExecutor), used instead of one made here and
+        never closed here; overrides ``workers`` and ``dask``.
+    on_run : callable, optional
+        Called in this thread with ``(run_id, status)`` for every run of the sweep: status
+        ``"skipped"`` for each stored run when the sweep starts, then the status of each run
+        as it is stored (``"ok"``, ``"failed"``, ``"unstable"``), or ``"lost"``.
     """
     time_limit = check_time_limit(time_limit, "time_limit")
     run_fn = run_fn or run_scene
     store = ResultStore(out)
     _check_owner(store, sweep)  # before the lock too: a refused folder is not touched
-    dask_ex = DaskExecutor(dask) if dask is not None else None  # connect before any write
+    dask_ex = (DaskExecutor(dask) if dask is not None and executor is None
+               else None)  # connect before any write
     try:
         with store.locked(), terminate_as_interrupt():
             _check_owner(store, sweep)
             store.create()
-            return _run_locked(sweep, store, workers, dask, dask_ex, run_fn, progress,
-                               retry_failed, command, time_limit, context)
+            return _run_locked(sweep, store, workers, executor or dask_ex, run_fn, progress,
+                               retry_failed, command, time_limit, context, on_run)
     finally:
         if dask_ex is not None:
             dask_ex.close()
@@ -119,12 +130,14 @@ def _check_owner(store: ResultStore, sweep: Sweep) -> None:
                            f"{sweep.kind} {sweep.name!r}; write elsewhere with --out")
 
 
-def _run_locked(sweep, store, workers, dask, dask_ex, run_fn, progress, retry_failed,
-                command, time_limit, context) -> pd.DataFrame:
-    """:func:`run_sweep` once the folder is locked, owned and created."""
-    meta = collect_metadata(sweep, command, {"executor": "dask" if dask else
-                                             ("pool" if workers > 1 else "serial"),
-                            "workers": workers, "time_limit": time_limit})
+def _run_locked(sweep, store, workers, given, run_fn, progress, retry_failed,
+                command, time_limit, context, on_run=None) -> pd.DataFrame:
+    """:func:`run_sweep` once the folder is locked, owned and created; ``given``: the
+    caller's executor or the Dask one (not closed here), else None (one is made here)."""
+    meta = collect_metadata(sweep, command, {
+        "executor": given.name if given is not None else ("pool" if workers > 1
+                                                          else "serial"),
+        "workers": getattr(given, "workers", workers), "time_limit": time_limit})
     bad = store.verify(sweep.run_ids)
     for rid, why in bad.items():
         print(f"heatsim: stored run {rid} in {store.root}: {why}; the run is computed again",
@@ -139,6 +152,10 @@ def _run_locked(sweep, store, workers, dask, dask_ex, run_fn, progress, retry_fa
                 stored.discard(rid)
     todo = [s for s in sweep.scenes if s.run_id not in stored]
     n_done = len(sweep.scenes) - len(todo)
+    report = on_run or (lambda rid, status: None)
+    for s in sweep.scenes:
+        if s.run_id in stored:
+            report(s.run_id, "skipped")
     counts = {"ok": 0, "failed": 0, "unstable": 0, "skipped": n_done, "lost": 0,
               "corrupt": len(bad)}
     bar = None
@@ -149,7 +166,7 @@ def _run_locked(sweep, store, workers, dask, dask_ex, run_fn, progress, retry_fa
                    dynamic_ncols=True, file=sys.stderr)
         bar.set_postfix(failed=0)
     # a pool costs seconds of start-up (spawned workers import the solvers): not for one run
-    ex = dask_ex or make_executor(min(workers, max(len(todo), 1)))
+    ex = given or make_executor(min(workers, max(len(todo), 1)))
     t0 = time.perf_counter()
     aborted = False
     try:
@@ -159,11 +176,13 @@ def _run_locked(sweep, store, workers, dask, dask_ex, run_fn, progress, retry_fa
                 counts["lost"] += 1
                 if counts["lost"] == 1:
                     print(f"heatsim: run {rid} not finished: {res}", file=sys.stderr)
+                report(rid, "lost")
                 continue
             curves = pd.DataFrame(res["curves"])
             store.write_record(rid, res["row"], curves, res["fields"])
             status = res["row"].get("status", "ok")
             counts[status] = counts.get(status, 0) + 1
+            report(rid, status)
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(failed=counts["failed"], unstable=counts["unstable"])
@@ -171,7 +190,7 @@ def _run_locked(sweep, store, workers, dask, dask_ex, run_fn, progress, retry_fa
         aborted = True
         raise
     finally:
-        if ex is not dask_ex:
+        if ex is not given:
             ex.close(abort=aborted)
         if bar is not None:
             bar.close()

@@ -32,7 +32,8 @@ from collections.abc import Callable, Iterable, Iterator
 from heatsim.errors import ParameterError
 
 __all__ = ["SerialExecutor", "PoolExecutor", "DaskExecutor", "make_executor", "WorkerLost",
-           "DASK_CONNECT_TIMEOUT", "parse_dask_address", "connect_dask"]
+           "DASK_CONNECT_TIMEOUT", "parse_dask_address", "connect_dask", "spawn_pool",
+           "end_processes"]
 
 #: seconds to wait for a Dask scheduler to answer
 DASK_CONNECT_TIMEOUT = 10.0
@@ -83,9 +84,7 @@ class PoolExecutor:
 
     def map_unordered(self, func: Callable, items: Iterable[tuple[str, object]]) -> Iterator:
         self._before = {p.pid for p in mp.active_children()}
-        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"),
-                                            initializer=_watch_parent,
-                                            initargs=(os.getpid(),))
+        self._pool = spawn_pool(self.workers)
         futures = {self._pool.submit(func, arg): key for key, arg in items}
         try:
             for fut in cf.as_completed(futures):
@@ -109,15 +108,28 @@ class PoolExecutor:
             return
         workers = [p for p in mp.active_children() if p.pid not in self._before]
         pool.shutdown(wait=False, cancel_futures=True)
-        for p in workers:
-            p.terminate()
-        deadline = time.monotonic() + 5.0
-        for p in workers:
-            p.join(max(0.0, deadline - time.monotonic()))
-            if p.is_alive():
-                p.kill()
-                p.join(1.0)
+        end_processes(workers)
         pool.shutdown(wait=True)
+
+
+def spawn_pool(workers: int) -> cf.ProcessPoolExecutor:
+    """A process pool of ``workers`` spawned processes, each watching this process
+    (:func:`_watch_parent`)."""
+    return cf.ProcessPoolExecutor(int(workers), mp_context=mp.get_context("spawn"),
+                                  initializer=_watch_parent, initargs=(os.getpid(),))
+
+
+def end_processes(procs, grace: float = 5.0) -> None:
+    """End the processes ``procs`` (multiprocessing children) at once: terminate, wait up to
+    ``grace`` seconds in all, then kill those still alive."""
+    for p in procs:
+        p.terminate()
+    deadline = time.monotonic() + grace
+    for p in procs:
+        p.join(max(0.0, deadline - time.monotonic()))
+        if p.is_alive():
+            p.kill()
+            p.join(1.0)
 
 
 def parse_dask_address(address: str) -> str:

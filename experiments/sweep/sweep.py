@@ -18,6 +18,11 @@ A sweep file (TOML)::
     [quick]                             # replaces grid / set / variant / extra under --quick
     grid = {"model.damping" = [1, 10]}
 
+and, optional, ``cost = 150`` (top level): the estimated run time of the whole sweep in
+seconds on one core (the sum of its runs' ``time.total`` in a measured ``make reproduce``).
+``heatsim reproduce`` submits the sweeps on its critical path first and, within that, the
+longest first by this estimate (experiments.sweep.plan); it changes no result.
+
 Values are in the base scene's units. Every expanded scene is validated before anything runs;
 runs that resolve to the same scene (same run id) are kept once. The number of grid points is
 computed before anything is expanded (:func:`count_axis`) and a grid above ``max_points``
@@ -53,7 +58,7 @@ __all__ = ["Sweep", "load_sweep", "expand_axis", "expand_grid", "file_hash", "co
 MAX_GRID_POINTS = 10_000
 
 _SWEEP_KEYS = ("name", "description", "scene", "mode", "set", "grid", "variant", "extra",
-               "quick")
+               "quick", "cost")
 _RANGE_KEYS = {"start", "stop", "num", "step", "log"}
 
 
@@ -71,6 +76,8 @@ class Sweep:
     #: "sweep" (results/<name>/), "scene" (one scene: results/scenes/<name>/) or
     #: "calibration" (heatsim calibrate: <calibration folder>/<name>/)
     kind: str = "sweep"
+    #: estimated run time of all its runs on one core (s); orders reproduce's work only
+    cost: float = 0.0
 
     @property
     def run_ids(self) -> list[str]:
@@ -229,6 +236,7 @@ def load_sweep(path: str | os.PathLike, quick: bool = False,
     mode = data.get("mode", "product")
     if mode not in ("product", "zip"):
         raise SceneError(f"{where}mode must be one of 'product', 'zip', got {mode!r}")
+    cost = _cost(data.get("cost", 0.0), where)
     fixed = _flatten_keys(data.get("set", {}), where + "set: ")
     grid = _flatten_keys(data.get("grid", {}), where + "grid: ")
     variants = _override_list(data.get("variant", [{}]), where + "variant")
@@ -270,4 +278,14 @@ def load_sweep(path: str | os.PathLike, quick: bool = False,
         if sc.run_id not in seen:
             seen.add(sc.run_id)
             scenes.append(sc)
-    return Sweep(name, tuple(scenes), axes, str(path), str(base), file_hash(path, base), quick)
+    return Sweep(name, tuple(scenes), axes, str(path), str(base), file_hash(path, base), quick,
+                 cost=cost)
+
+
+def _cost(value, where: str) -> float:
+    """The sweep's ``cost``: a finite number of seconds >= 0."""
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not ok or not 0.0 <= float(value) < math.inf:
+        raise SceneError(f"{where}cost must be a finite number of seconds >= 0 (the estimated "
+                         f"run time of the sweep on one core), got {value!r}")
+    return float(value)
