@@ -28,6 +28,7 @@ from __future__ import annotations
 import sys
 import threading
 import time
+from functools import partial
 from pathlib import Path
 
 import pandas as pd
@@ -58,7 +59,7 @@ def run_sweeps(plan: Plan, out, workers: int = 1, dask=None, run_fn=None,
         for sw in plan.sweeps:
             runs = run_sweep(sw, results_dir_of(out, sw.name, sw.kind), workers=1,
                              run_fn=run_fn, progress=progress, context=context,
-                             on_run=board.on_run)
+                             on_run=partial(board.on_run, sw.name))
             board.ended(sw, runs)
     else:
         with terminate_as_interrupt():
@@ -82,18 +83,19 @@ class _Board:
         self._lock = threading.Lock()
         self._bar = None
         self._failed = 0
-        self._new: set[str] = set()  # runs stored by this call (not found stored)
+        self._new: set[tuple[str, str]] = set()  # (sweep, run id) stored by this call
         if progress:
             from tqdm.auto import tqdm
 
             self._bar = tqdm(total=sum(len(sw.scenes) for sw in plan.sweeps), unit="run",
                              desc="runs", dynamic_ncols=True, file=sys.stderr)
 
-    def on_run(self, rid: str, status: str) -> None:
+    def on_run(self, sweep: str, rid: str, status: str) -> None:
+        """A run of ``sweep`` was found stored, stored or lost (run_sweep's ``on_run``)."""
         with self._lock:
             self._failed += status in ("failed", "lost")
             if status not in ("skipped", "lost"):
-                self._new.add(rid)
+                self._new.add((sweep, rid))
             if self._bar is not None:
                 self._bar.update(1)
                 self._bar.set_postfix(failed=self._failed, refresh=False)
@@ -118,9 +120,9 @@ class _Board:
         """One line: the runs computed, their summed ``time.total`` and how busy the workers
         were (that sum over wall time x workers)."""
         busy = 0.0
-        for runs in self.runs.values():
+        for name, runs in self.runs.items():
             if "time.total" in runs and len(runs):
-                new = runs["run_id"].astype(str).isin(self._new)
+                new = runs["run_id"].astype(str).isin({r for s, r in self._new if s == name})
                 busy += float(pd.to_numeric(runs.loc[new, "time.total"],
                                             errors="coerce").fillna(0.0).sum())
         share = busy / (wall * workers) if wall > 0 else 0.0
@@ -142,7 +144,7 @@ def _drive(sw, board: _Board, plan: Plan, out: Path, shared: SharedExecutor, run
         board.ended(sw, run_sweep(sw, results_dir_of(out, sw.name, sw.kind),
                                   executor=shared.lane(plan.priority[sw.name]),
                                   run_fn=run_fn, progress=False, context=context,
-                                  on_run=board.on_run))
+                                  on_run=partial(board.on_run, sw.name)))
     except PoolAborted:
         pass
     except BaseException as exc:  # noqa: BLE001 - raised in the main thread

@@ -36,9 +36,8 @@ import uuid
 from collections.abc import Callable, Iterable, Iterator
 from functools import partial
 
-from heatsim.errors import ParameterError
-
 from experiments.sweep.executors import DaskExecutor, WorkerLost, end_processes, spawn_pool
+from heatsim.errors import ParameterError
 
 __all__ = ["SharedExecutor", "Lane", "PoolAborted"]
 

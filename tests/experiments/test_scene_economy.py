@@ -133,3 +133,78 @@ def test_fem_cache_key_follows_the_problem_and_a_bad_file_is_a_miss(tmp_path):
     assert back.wall_time == res.wall_time
     (tmp_path / f"{key}.npz").write_bytes(b"not a zip file")
     assert fem_cache.load_solve(tmp_path, key) is None
+
+
+_CACHED = """
+import os, sys, time
+import numpy as np
+sys.path.insert(0, {repo!r})
+from experiments.run import fem_cache
+from reference_fem.result import FEMResult
+
+def solve():
+    with open({log!r}, "a") as fh:
+        fh.write(f"{{os.getpid()}}\\n")
+    time.sleep({delay!r})
+    n = 3
+    return FEMResult(force=np.linspace(0.0, 1.0, n), displacement=np.linspace(0.0, 2e-3, n),
+                     surface_displacement=np.full((n, 4, 3), 1e-4),
+                     newton_iterations=np.ones(n - 1),
+                     wall_time=0.5, model="fem_linear", load_factors=np.linspace(0.0, 1.0, n),
+                     contact_reaction=np.zeros((n, 3)), support_reaction=np.zeros((n, 3)),
+                     step_wall_times=np.full(n - 1, 0.1), order=1, n_dofs=12, n_tets=1)
+
+res = fem_cache.cached({cache!r}, "0123456789abcdef0123456789abcdef", solve)
+print(res.force.tolist(), res.displacement[-1])
+"""
+
+
+def _cached_proc(tmp_path, delay):
+    return subprocess.Popen([sys.executable, "-c", _CACHED.format(
+        repo=str(Path(__file__).resolve().parents[2]), log=str(tmp_path / "solves.log"),
+        delay=delay, cache=str(tmp_path / "fem_cache"))], stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True)
+
+
+def _solves(tmp_path) -> list[str]:
+    log = tmp_path / "solves.log"
+    return log.read_text().split() if log.exists() else []
+
+
+def _wait_for_solves(tmp_path, n, timeout=60.0):
+    import time
+
+    deadline = time.monotonic() + timeout
+    while len(_solves(tmp_path)) < n:
+        assert time.monotonic() < deadline, "the first process never started its solve"
+        time.sleep(0.05)
+
+
+def test_two_processes_posing_one_fem_problem_at_once_solve_it_once(tmp_path):
+    """A shared reproduce pool often has two workers posing the same FEM problem at the same
+    time. The second starts while the first is solving (its solve logged): it waits on the
+    key's lock and then reads the first one's entry: one solve, the same result in both."""
+    first = _cached_proc(tmp_path, 2.0)
+    _wait_for_solves(tmp_path, 1)
+    second = _cached_proc(tmp_path, 2.0)
+    outs = [p.communicate(timeout=120) for p in (first, second)]
+    assert [p.returncode for p in (first, second)] == [0, 0], outs
+    assert len(_solves(tmp_path)) == 1, outs
+    assert outs[0][0] == outs[1][0]
+    assert outs[0][0].startswith("[0.0, 0.5, 1.0]")
+    assert len(list((tmp_path / "fem_cache").glob("*.npz"))) == 1
+    assert (tmp_path / "fem_cache" / "locks").is_dir()  # lock files stay in the cache folder
+
+
+def test_a_killed_solver_does_not_block_the_next(tmp_path):
+    """The holder of a key's lock killed mid-solve (SIGKILL: no clean-up runs): the kernel
+    drops its flock, so the next process gets the lock, solves (nothing was cached) and ends."""
+    first = _cached_proc(tmp_path, 600.0)
+    _wait_for_solves(tmp_path, 1)
+    first.kill()
+    first.communicate(timeout=30)
+    second = _cached_proc(tmp_path, 0.0)
+    out, err = second.communicate(timeout=60)
+    assert second.returncode == 0, err
+    assert len(_solves(tmp_path)) == 2
+    assert out.startswith("[0.0, 0.5, 1.0]")
