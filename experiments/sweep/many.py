@@ -163,15 +163,14 @@ def _concurrently(plan: Plan, board: _Board, out: Path, shared: SharedExecutor, 
     try:
         for t in threads:
             t.start()
-        for t in threads:
-            while t.is_alive():
-                t.join(POLL)
+        for sw in plan.sweeps:
+            while not board.finished[sw.name].wait(POLL):
                 if board.stop.is_set():  # a sweep failed: stop the others
                     shared.close(abort=True)
     except BaseException:  # Ctrl-C, SIGTERM: the threads consolidate and end, then re-raise
         board.stop.set()
         shared.close(abort=True)
-        _join(threads)
+        _wait(board)
         raise
     finally:
         board.close()
@@ -179,9 +178,10 @@ def _concurrently(plan: Plan, board: _Board, out: Path, shared: SharedExecutor, 
         raise board.errors[0]
 
 
-def _join(threads, grace: float = 60.0) -> None:
-    """Wait up to ``grace`` seconds in all for ``threads`` (they consolidate their folders)."""
+def _wait(board: _Board, grace: float = 60.0) -> None:
+    """Wait up to ``grace`` seconds in all for every sweep's thread to end (they consolidate
+    their folders). The threads' own ``finished`` events, not Thread.join: a join that a
+    signal interrupts can leave the thread marked as stopped while it runs (Python 3.11)."""
     deadline = time.monotonic() + grace
-    for t in threads:
-        while t.is_alive() and time.monotonic() < deadline:
-            t.join(POLL)
+    for done in board.finished.values():
+        done.wait(max(0.0, deadline - time.monotonic()))

@@ -298,6 +298,75 @@ def test_signal_on_a_pool_sweep_stops_the_workers_consolidates_and_exits(sig, st
     assert len(runs) == 12
 
 
+_REPRODUCE_SCRIPT = """
+import sys
+sys.path.insert(0, {repo!r})
+import experiments.reproduce as reproduce
+import experiments.sweep.driver as driver
+from experiments.cli import main
+from experiments.sweep.sweep import load_sweep
+from tests.hard_cases.helpers import fake_run
+driver.run_scene = fake_run
+reproduce.shipped_studies = lambda quick=False: [load_sweep(p) for p in {sweeps!r}]
+sys.exit(main(["reproduce", "--workers", "2", "--out", {out!r}, "--no-progress"]))
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_signal_on_reproduce_stops_the_shared_pool_and_consolidates_every_sweep(sig, status,
+                                                                                tmp_path):
+    """reproduce runs its sweeps at once, each in a thread, on one pool of 2 (the signal can
+    only be handled in the main thread): SIGTERM or SIGINT ends both workers, every sweep
+    that had started consolidates runs.csv from its stored records and writes metadata
+    marked interrupted, no report is written, one line is printed, the exit is 128 + the
+    signal; a rerun of each sweep resumes."""
+    import psutil
+
+    sweeps = [sweep_file(tmp_path / n, '"model.damping" = {start = 1.0, stop = 8.0, num = 8}',
+                         name=n) for n in ("sa", "sb")]
+    out = tmp_path / "out"
+    env = dict(os.environ, FAKE_RUN_DELAY="1.0")  # 16 runs of 1 s on 2 workers: >= 8 s
+    proc = subprocess.Popen([sys.executable, "-c", _REPRODUCE_SCRIPT.format(
+        repo=REPO, sweeps=[str(p) for p in sweeps], out=str(out))], env=env,
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    parent = psutil.Process(proc.pid)
+    children = set()
+
+    def stored():
+        return [p for n in ("sa", "sb") for p in (out / n / "runs").glob("*.json")]
+
+    deadline = time.time() + 90
+    while time.time() < deadline and len(stored()) < 3:
+        children |= set(parent.children(recursive=True))
+        time.sleep(0.05)
+    children |= set(parent.children(recursive=True))
+    assert len(children) >= 2  # the two workers (and the resource tracker)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == status, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "rerun to resume" in lines[0], err
+    deadline = time.time() + 15
+    while time.time() < deadline and any(_alive(c) for c in children):
+        time.sleep(0.1)
+    assert not [c.pid for c in children if _alive(c)]
+    assert 3 <= len(stored()) < 16
+    assert not (out / "REPORT.md").exists()
+    for n, sw in zip(("sa", "sb"), sweeps, strict=True):
+        if not (out / n).exists():
+            continue
+        records = {p.stem for p in (out / n / "runs").glob("*.json")}
+        runs = pd.read_csv(out / n / "runs.csv", dtype={"run_id": str})
+        assert set(runs["run_id"]) == records, n
+        meta = json.loads((out / n / "metadata.json").read_text())
+        assert meta.get("interrupted") == (len(records) < 8), (n, len(records), meta)
+        assert "finished" in meta, n
+        assert meta["executor"] == "shared pool"
+        assert len(run_sweep(load_sweep(sw), out / n, run_fn=fake_run, progress=False)) == 8
+
+
 def _synthetic(tmp_path):
     from tests.paper_figures.synthetic import make_synthetic_results
 
