@@ -358,10 +358,13 @@ def test_signal_on_reproduce_stops_the_shared_pool_and_consolidates_every_sweep(
         if not (out / n).exists():
             continue
         records = {p.stem for p in (out / n / "runs").glob("*.json")}
-        runs = pd.read_csv(out / n / "runs.csv", dtype={"run_id": str})
-        assert set(runs["run_id"]) == records, n
+        if records:  # (runs.csv of no run is an empty file)
+            runs = pd.read_csv(out / n / "runs.csv", dtype={"run_id": str})
+            assert set(runs["run_id"]) == records, n
+        else:
+            assert (out / n / "runs.csv").read_text().strip() == "", n
         meta = json.loads((out / n / "metadata.json").read_text())
-        assert meta.get("interrupted") == (len(records) < 8), (n, len(records), meta)
+        assert meta.get("interrupted") == (len(records) < 8), (n, len(records))
         assert "finished" in meta, n
         assert meta["executor"] == "shared pool"
         assert len(run_sweep(load_sweep(sw), out / n, run_fn=fake_run, progress=False)) == 8
