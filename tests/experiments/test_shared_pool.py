@@ -254,3 +254,27 @@ def test_real_quick_sweeps_give_the_same_runs_shared_or_one_after_the_other(tmp_
     assert recs
     assert recs == sorted(p.name for p in
                           (tmp_path / "par" / "calibration").glob("*.json"))
+
+
+@pytest.mark.slow
+def test_sweeps_share_one_dask_client(tmp_path):
+    """With Dask, run_sweeps shares one client the same way (its slots: the cluster's worker
+    threads); the tables equal one after the other, and the client it was given stays open."""
+    distributed = pytest.importorskip("distributed")
+    from experiments.sweep.many import run_sweeps
+
+    plan = _two_fake_sweeps(tmp_path)
+    run_sweeps(plan, tmp_path / "seq", workers=1, run_fn=fake_run, progress=False)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  protocol="tcp", host="127.0.0.1",
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster.scheduler_address) as client:
+        run_sweeps(plan, tmp_path / "dask", dask=client, run_fn=fake_run, progress=False)
+        assert client.status == "running"
+    for name in ("sa", "sb"):
+        a, b = (pd.read_csv(tmp_path / d / name / "runs.csv").sort_values("run_id")
+                .reset_index(drop=True) for d in ("seq", "dask"))
+        cols = [c for c in a.columns if not c.startswith("time.")]
+        pd.testing.assert_frame_equal(a[cols], b[cols])
+        meta = (tmp_path / "dask" / name / "metadata.json").read_text()
+        assert '"executor": "shared dask"' in meta
