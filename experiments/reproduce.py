@@ -48,9 +48,8 @@ def shipped_studies(quick: bool = False) -> list[Sweep]:
 
 
 def reproduce(quick: bool = False, workers: int = 1, dask=None, out="results",
-              progress: bool = True, run_fn=None) -> int:
-    """Run every shipped sweep and scene (:func:`shipped_studies`), draw, report; 0.
-    ``run_fn``: as for experiments.sweep.driver.run_sweep (tests)."""
+              progress: bool = True) -> int:
+    """Run every shipped sweep and scene (:func:`shipped_studies`), draw, report; 0."""
     out = Path(out)
     context = RunContext.for_results(out)
     studies = shipped_studies(quick)
@@ -58,8 +57,8 @@ def reproduce(quick: bool = False, workers: int = 1, dask=None, out="results",
     with active(context):  # validate everything before running anything
         for sw in studies:
             preflight_sweep(sw, pending)
-    run_sweeps(plan_sweeps(studies), out, workers=workers, dask=dask, run_fn=run_fn,
-               progress=progress, context=context)
+    run_sweeps(plan_sweeps(studies), out, workers=workers, dask=dask, progress=progress,
+               context=context)
     note = draw_figures(out, None if str(out) == "results" else out / "figures")
     report = write_report(out, figures_note=note)
     print(f"report: {report}")

@@ -8,6 +8,8 @@ Three back ends with one interface, ``executor.map_unordered(func, items)`` -> i
   workers do not inherit threads or open files of the parent).
 - :class:`DaskExecutor`: a Dask distributed scheduler (``--dask tcp://host:port``).
 
+(One pool shared by several sweeps at once, with priorities: experiments.sweep.shared.)
+
 The function must be picklable (a module-level function) and must not raise: the runner
 wraps the user's run function so that every failure comes back as a result row.
 
