@@ -278,3 +278,36 @@ def test_sweeps_share_one_dask_client(tmp_path):
         pd.testing.assert_frame_equal(a[cols], b[cols])
         meta = (tmp_path / "dask" / name / "metadata.json").read_text()
         assert '"executor": "shared dask"' in meta
+
+
+def test_run_sweep_uses_the_callers_executor_and_never_closes_it(tmp_path):
+    """An executor given to run_sweep is used (not a pool of ``workers``), named in the
+    metadata and left open; on_run hears every run (stored, then skipped on a rerun)."""
+    import json
+
+    from experiments.sweep.driver import run_sweep
+    from experiments.sweep.executors import SerialExecutor
+    from experiments.sweep.sweep import load_sweep
+
+    class Mine(SerialExecutor):
+        name = "mine"
+        closed = 0
+
+        def close(self, abort=False):
+            self.closed += 1
+
+    ex = Mine()
+    sw = load_sweep(sweep_file(tmp_path))
+    seen = []
+    runs = run_sweep(sw, tmp_path / "out", workers=4, executor=ex, run_fn=fake_run,
+                     progress=False, on_run=lambda rid, status: seen.append(status))
+    assert len(runs) == 3
+    assert ex.closed == 0
+    assert seen == ["ok"] * 3
+    meta = json.loads((tmp_path / "out" / "metadata.json").read_text())
+    assert meta["executor"] == "mine"
+    seen.clear()
+    run_sweep(sw, tmp_path / "out", executor=ex, run_fn=fake_run, progress=False,
+              on_run=lambda rid, status: seen.append(status))
+    assert seen == ["skipped"] * 3
+    assert ex.closed == 0
