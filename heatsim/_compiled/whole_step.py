@@ -99,10 +99,10 @@ from heatsim._compiled.step_phases import (
     n_blocks,
     springs_p,
     springs_s,
-    target_p,
-    target_s,
     sweep_p,
     sweep_s,
+    target_p,
+    target_s,
     update_p,
     update_s,
 )

@@ -151,7 +151,8 @@ def test_fused_form_is_declared(plane, kind, opts, form):
 def test_null_heat_solve_implements_the_protocol():
     s = NullHeatSolve(4, T0=1.5)
     assert isinstance(s, HeatSolve)
-    assert s.fused_form == "none" and s.fused_form in FUSED_HEAT_FORMS
+    assert s.fused_form == "none"
+    assert s.fused_form in FUSED_HEAT_FORMS
     assert_allclose(s.advance(None, np.ones(4), 0.1), 1.5, rtol=0)
     assert s.stats["steps"] == 1
     s.record_steps(3)  # steps taken by the fused kernel
