@@ -263,8 +263,9 @@ def test_signal_on_a_pool_sweep_stops_the_workers_consolidates_and_exits(sig, st
 
     sw = sweep_file(tmp_path, '"model.damping" = {start = 1.0, stop = 12.0, num = 12}')
     out = tmp_path / "out"
-    # 12 runs of 1 s on 2 workers take >= 6 s: the signal lands mid-sweep even under load
-    env = dict(os.environ, FAKE_RUN_DELAY="1.0")
+    # 12 runs of 3 s on 2 workers take >= 18 s, the signal comes after the first two: it
+    # lands mid-sweep even at load 5 (with 1 s runs the sweep once ended before it, exit 0)
+    env = dict(os.environ, FAKE_RUN_DELAY="3.0")
     proc = subprocess.Popen([sys.executable, "-c", _SWEEP_SCRIPT.format(
         repo=REPO, sweep=str(sw), out=str(out))], env=env, stderr=subprocess.PIPE, text=True)
     parent = psutil.Process(proc.pid)
@@ -326,7 +327,7 @@ def test_signal_on_reproduce_stops_the_shared_pool_and_consolidates_every_sweep(
     sweeps = [sweep_file(tmp_path / n, '"model.damping" = {start = 1.0, stop = 8.0, num = 8}',
                          name=n) for n in ("sa", "sb")]
     out = tmp_path / "out"
-    env = dict(os.environ, FAKE_RUN_DELAY="1.0")  # 16 runs of 1 s on 2 workers: >= 8 s
+    env = dict(os.environ, FAKE_RUN_DELAY="2.0")  # 16 runs of 2 s on 2 workers: >= 16 s
     proc = subprocess.Popen([sys.executable, "-c", _REPRODUCE_SCRIPT.format(
         repo=REPO, sweeps=[str(p) for p in sweeps], out=str(out))], env=env,
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
