@@ -122,9 +122,13 @@ class _Run:
         self.drive = getattr(model.stepper, "drive", None) if batched else None
 
     # ------------------------------------------------------------------------ bookkeeping
-    def snapshots(self):
-        """Store the output times reached by t."""
-        outs, st, t = self.outs, self.st, self.t
+    def snapshots(self, slack: float = 0.0):
+        """Store the output times reached by t (within `slack` s: at the end of a hold, whose
+        state is its equilibrium or its last step, an output time up to half a step later is
+        this state; t is a sum of up to millions of steps, which can fall short of a level end
+        time computed from the protocol by more than 1e-12 relative, and the next step may
+        be a fast ramp to the next level)."""
+        outs, st, t = self.outs, self.st, self.t + slack
         while self.k_out < len(outs) and t >= outs[self.k_out] - 1e-12 * max(t, 1.0):
             self.positions[float(outs[self.k_out])] = st.P.copy()
             self.temps[float(outs[self.k_out])] = st.T.copy()
@@ -303,7 +307,7 @@ class _Run:
                 if hold:
                     drifting = _hold_drifts(m, self.drift, seg, self.dt, self.F_peak,
                                             equilibrium)
-                    self.snapshots()
+                    self.snapshots(slack=0.5 * self.dt)
             if self.times[-1] != self.t:
                 self.times.append(self.t)
                 self.force.append(float(st.reaction @ self.d_hat))

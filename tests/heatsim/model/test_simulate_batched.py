@@ -187,3 +187,22 @@ def test_kernel_energy_reference_is_the_guards(scene):
     assert not fs.guard_failed
     assert m.guard.energy_prev == pytest.approx(ek, rel=1e-12)
     assert ek > 0
+
+
+@pytest.mark.parametrize("batched", [True, False])
+def test_output_time_at_a_hold_end_is_the_hold_state(scene, batched):
+    """An output time at the nominal end of a hold that t (a sum of many steps) falls short of
+    by more than 1e-12 relative is the hold's state, not the first step of the fast segment
+    after it: the large-deformation readout once took calibrated T and M levels 1 mm past
+    their displacement level (one step of the next ramp). Modelled here by an output time
+    1e-9 relative past the hold's end before an unloading ramp that moves the contact 5 %
+    of the peak per step."""
+    m = _model(scene)
+    peak, rate = 1e-3, 0.5
+    prot = DisplacementControl(rate=rate, peak=peak, hold=0.05, unload=True)
+    t_end = (peak / rate + 0.05) * (1.0 + 1e-9)
+    tr = simulate(m, prot, output_times=[t_end], batched=batched)
+    assert rate * tr.dt > 0.01 * peak  # one unloading step is visible
+    P = tr.positions[float(t_end)]
+    d = float((P[m.contact] - m.X[m.contact]) @ prot.direction)
+    assert abs(d - peak) <= 1e-12 * peak
