@@ -102,16 +102,8 @@ class PoolExecutor:
     def close(self, abort: bool = False) -> None:
         """Shut the pool down: wait for the workers (normal end), or, with ``abort``, end
         them at once (the worker processes this pool started: terminate, then kill)."""
-        if self._pool is None:
-            return
         pool, self._pool = self._pool, None
-        if not abort:
-            pool.shutdown(wait=True, cancel_futures=True)
-            return
-        workers = [p for p in mp.active_children() if p.pid not in self._before]
-        pool.shutdown(wait=False, cancel_futures=True)
-        end_processes(workers)
-        pool.shutdown(wait=True)
+        shutdown_pool(pool, abort, self._before)
 
 
 def spawn_pool(workers: int) -> cf.ProcessPoolExecutor:
@@ -119,6 +111,21 @@ def spawn_pool(workers: int) -> cf.ProcessPoolExecutor:
     (:func:`_watch_parent`)."""
     return cf.ProcessPoolExecutor(int(workers), mp_context=mp.get_context("spawn"),
                                   initializer=_watch_parent, initargs=(os.getpid(),))
+
+
+def shutdown_pool(pool: cf.ProcessPoolExecutor | None, abort: bool, before: set[int]) -> None:
+    """Shut ``pool`` down (None: nothing to do): wait for its workers (normal end), or, with
+    ``abort``, end at once the worker processes started since ``before`` (the pids of this
+    process's children before the pool was made)."""
+    if pool is None:
+        return
+    if not abort:
+        pool.shutdown(wait=True, cancel_futures=True)
+        return
+    workers = [p for p in mp.active_children() if p.pid not in before]
+    pool.shutdown(wait=False, cancel_futures=True)
+    end_processes(workers)
+    pool.shutdown(wait=True)
 
 
 def end_processes(procs, grace: float = 5.0) -> None:

@@ -36,7 +36,7 @@ import uuid
 from collections.abc import Callable, Iterable, Iterator
 from functools import partial
 
-from experiments.sweep.executors import DaskExecutor, WorkerLost, end_processes, spawn_pool
+from experiments.sweep.executors import DaskExecutor, WorkerLost, shutdown_pool, spawn_pool
 from heatsim.errors import ParameterError
 
 __all__ = ["SharedExecutor", "Lane", "PoolAborted"]
@@ -86,15 +86,7 @@ class _PoolBackend:
 
     def close(self, abort: bool, futures=()) -> None:
         pool, self._pool = self._pool, None
-        if pool is None:
-            return
-        if not abort:
-            pool.shutdown(wait=True, cancel_futures=True)
-            return
-        workers = [p for p in mp.active_children() if p.pid not in self._before]
-        pool.shutdown(wait=False, cancel_futures=True)
-        end_processes(workers)
-        pool.shutdown(wait=True)
+        shutdown_pool(pool, abort, self._before)
 
 
 class _DaskBackend:

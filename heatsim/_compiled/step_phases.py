@@ -21,7 +21,8 @@ bits on 1, 2 or more threads and in the serial copy (tests/heatsim/realtime/test
   times ``d_e = P_b - P_a``, subtracted at end a and added at end b, over the same chunks and in
   the same edge order as ``force`` (the chunks carry the rest lengths L0 as their per-entry
   ``k_entry``, or as ``k0`` when every edge has the same): the order of the signed-incidence
-  product of ``heatsim.dynamics.forces.spring_forces``.
+  product of ``heatsim.dynamics.forces.spring_forces``. (The chunk walk is written out again,
+  not shared with ``force``: a compiled phase would take the per-edge law as a callback.)
 * ``target``: closure T's force ``g_i = kappa_i (P_i - P*_i)`` with the targets
   ``P*_i = X_i + S theta_i d_i`` (docs/MODEL.md §4 T), ``theta_i = max(0, (T_i - T0) /
   (T_c - T0))`` (its square root with the energy map), ``T_i = T0 + s fld_i`` as in ``force``,
