@@ -34,7 +34,7 @@ from collections.abc import Callable, Iterable, Iterator
 from heatsim.errors import ParameterError
 
 __all__ = ["SerialExecutor", "PoolExecutor", "DaskExecutor", "make_executor", "WorkerLost",
-           "DASK_CONNECT_TIMEOUT", "parse_dask_address", "connect_dask", "spawn_pool",
+           "DASK_CONNECT_TIMEOUT", "parse_dask_address", "connect_dask", "spawn_pool", "shutdown_pool",
            "end_processes"]
 
 #: seconds to wait for a Dask scheduler to answer
