@@ -34,8 +34,8 @@ from collections.abc import Callable, Iterable, Iterator
 from heatsim.errors import ParameterError
 
 __all__ = ["SerialExecutor", "PoolExecutor", "DaskExecutor", "make_executor", "WorkerLost",
-           "DASK_CONNECT_TIMEOUT", "parse_dask_address", "connect_dask", "spawn_pool", "shutdown_pool",
-           "end_processes"]
+           "DASK_CONNECT_TIMEOUT", "parse_dask_address", "connect_dask", "spawn_pool",
+           "shutdown_pool", "end_processes"]
 
 #: seconds to wait for a Dask scheduler to answer
 DASK_CONNECT_TIMEOUT = 10.0
