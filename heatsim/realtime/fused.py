@@ -160,7 +160,7 @@ class FusedStepper:
         # no heat (closure M): no source, no operator, T = T0; the limits never ask for a
         # re-assembly (heatsim._compiled.whole_step, heat mode 4)
         if self.heatless:
-            self._heat_group = self._null_heat_group(n)
+            self._null_heat = self._null_heat_group(n)
             self._limits = kernel.limits_group(m.X, math.inf, self.Lmin2)
         self._c = m.contact
         self._mass_c = float(m.masses[m.contact])
@@ -359,12 +359,8 @@ class FusedStepper:
             tgts[0] = np.asarray(target, dtype=float).reshape(3)
             tvs[0] = np.asarray(target_velocity, dtype=float).reshape(3)
         F = Fs[0]
-        F_mag = math.sqrt(float(F @ F))
-        if self.placed and not kin:
-            tgts[:], tvs[:] = self._placement(Fs, F_mag, float(dt))
-            kin = True
-        self._run(float(dt), int(n_steps), Fs, qs, tgts, tvs, kin, False, None, F_mag,
-                  self._no_guard)
+        self._run(float(dt), int(n_steps), Fs, qs, tgts, tvs, kin, False, None,
+                  math.sqrt(float(F @ F)), self._no_guard)
         return self.model.state.reaction.copy()
 
     def drive(self, dt: float, forces, targets=None, velocities=None, *, speed: bool = False,
@@ -421,9 +417,6 @@ class FusedStepper:
             self._ek[0] = -1.0 if prev is None else prev
             guard = (int(guard_every), *self._guard_arrays,
                      self.model.guard.energy_floor(float(dt)), self._ek)
-        if self.placed and not kin:  # closure T: the contact placed at X_c + S_H F_hat
-            targets, velocities = self._placement(forces, F_mag, float(dt))
-            kin = True
         if k == 1:  # one row would be read as "the same row for every step"
             Fs, q1, tgts, tvs = self._one
             Fs[0], q1[0], tgts[0], tvs[0] = forces[0], qs[0], targets[0], velocities[0]
@@ -465,14 +458,19 @@ class FusedStepper:
             set_num_threads(self._threads)
         chunks = self._chunks_for(self._threads if par else 1) if self.backend == "numba" \
             else None
-        t_S, t_dir = self._target_rows(Fs, F_mag) if self.placed else self._no_target
+        t_S, t_dir = self._no_target
+        if self.placed:
+            t_S, t_dir = self._target_rows(Fs, F_mag)
+            if not kin:  # force control: the contact placed at X_c + S_H F_hat every step
+                tgts, tvs = self._placement(t_S, t_dir, dt)
+                kin = True
         form = (*self._form, t_S, t_dir, *self._t_flags, self._n0)
         done_total = 0
         while done_total < k:
             P, V = st.P, st.V
             j = done_total if multi else 0
             if self.heatless:
-                heat_g, n_sub, area_c = self._heat_group, 1, 0.0
+                heat_g, n_sub, area_c = self._null_heat, 1, 0.0
             else:
                 heat_g, n_sub, area_c = self._heat_for_call(P, V, dt, out, per_step_q, multi,
                                                             Fs, F_mag, qs, j)
@@ -538,11 +536,11 @@ class FusedStepper:
         e[nz] = Fs[nz] / Fm[nz, None]
         return np.ascontiguousarray(S), np.ascontiguousarray(e)
 
-    def _placement(self, Fs, F_mag, dt) -> tuple:
-        """Closure T's kinematic contact for force rows Fs ``(m, 3)``: targets X_c + S_H F_hat
-        and velocities (target - previous position) / dt, the previous position being the
-        contact now for the first row and the previous row's target after it."""
-        S, e = self._target_rows(Fs, F_mag)
+    def _placement(self, S, e, dt) -> tuple:
+        """Closure T's kinematic contact for the target rows (S, e) of `_target_rows`: targets
+        X_c + S_H F_hat ``(m, 3)`` and velocities (target - previous position) / dt, the
+        previous position being the contact now for the first row and the previous row's
+        target after it."""
         tg = self.model.X[self._c] + S[:, None] * e
         prev = np.concatenate([self.model.state.P[self._c][None, :], tg[:-1]])
         return tg, (tg - prev) / dt

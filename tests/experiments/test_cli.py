@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +10,7 @@ import pandas as pd
 import pytest
 
 from experiments.cli import SHIPPED_SCENES, main
-from experiments.studies.golden import GOLDEN_DIR, load_cases
+from tests.conftest import golden_copy
 
 SCENE = str(SHIPPED_SCENES / "validation_superquadric.toml")
 
@@ -119,17 +118,8 @@ def test_bad_workers_exits_two(tmp_path, capsys):
     _one_line_error(capsys)
 
 
-def _golden_copy(tmp_path, case_name: str) -> Path:
-    d = tmp_path / "golden"
-    d.mkdir()
-    case = next(c for c in load_cases(GOLDEN_DIR) if c.name == case_name)
-    (d / "cases.toml").write_text(f'[[case]]\nname = "{case_name}"\nscene = "{case.scene}"\n')
-    shutil.copy(GOLDEN_DIR / f"{case_name}.csv", d / f"{case_name}.csv")
-    return d
-
-
 def test_check_exit_status_zero_then_one_on_a_changed_reference(tmp_path, capsys):
-    d = _golden_copy(tmp_path, "A_fig5_ramp_grid")
+    d = golden_copy(tmp_path, "A_fig5_ramp_grid")
     assert main(["check", "--golden", str(d)]) == 0
     assert "PASSED" in capsys.readouterr().out
     path = d / "A_fig5_ramp_grid.csv"

@@ -251,6 +251,21 @@ def _alive(proc) -> bool:
         return False
 
 
+def _signal_and_check_exit(proc, sig, status: int, children) -> None:
+    """Send `sig` to `proc`; it exits with `status` after one stderr line saying to rerun,
+    and none of `children` (its workers, the resource tracker) outlives it by 15 s."""
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == status, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "rerun to resume" in lines[0], err
+    deadline = time.time() + 15
+    while time.time() < deadline and any(_alive(c) for c in children):
+        time.sleep(0.1)
+    assert not [c.pid for c in children if _alive(c)]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(("sig", "status"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_signal_on_a_pool_sweep_stops_the_workers_consolidates_and_exits(sig, status,
@@ -278,16 +293,7 @@ def test_signal_on_a_pool_sweep_stops_the_workers_consolidates_and_exits(sig, st
         time.sleep(0.05)
     children |= set(parent.children(recursive=True))
     assert len(children) >= 2  # the two workers (and the resource tracker)
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == status, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert "rerun to resume" in lines[0], err
-    deadline = time.time() + 15
-    while time.time() < deadline and any(_alive(c) for c in children):
-        time.sleep(0.1)
-    assert not [c.pid for c in children if _alive(c)]
+    _signal_and_check_exit(proc, sig, status, children)
     records = {p.stem for p in (out / "runs").glob("*.json")}
     runs = pd.read_csv(out / "runs.csv", dtype={"run_id": str})
     assert set(runs["run_id"]) == records
@@ -343,16 +349,7 @@ def test_signal_on_reproduce_stops_the_shared_pool_and_consolidates_every_sweep(
         time.sleep(0.05)
     children |= set(parent.children(recursive=True))
     assert len(children) >= 2  # the two workers (and the resource tracker)
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == status, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert "rerun to resume" in lines[0], err
-    deadline = time.time() + 15
-    while time.time() < deadline and any(_alive(c) for c in children):
-        time.sleep(0.1)
-    assert not [c.pid for c in children if _alive(c)]
+    _signal_and_check_exit(proc, sig, status, children)
     assert 3 <= len(stored()) < 16
     assert not (out / "REPORT.md").exists()
     for n, sw in zip(("sa", "sb"), sweeps, strict=True):

@@ -108,21 +108,26 @@ def test_fused_literal_anisotropy_and_T0(sq, backend):
         _assert_same_state(ref, new)
 
 
+def _probe_steps(ref, new, fs, dt=1e-3, n=30):
+    """n displacement-controlled steps pushing the contact 1e-5 m further down each step:
+    ``ref`` by model.step(probe=...), ``new`` through ``fs.advance`` with the force K_H u of
+    model.step's convention; returns the last reactions (reference, fused) and u."""
+    X_c = new.X[new.contact]
+    for k in range(n):
+        probe = X_c + np.array([0.0, 0.0, -1e-5 * (k + 1)])
+        r_ref = ref.step(probe=probe, dt=dt)
+        r_new = fs.advance(new.K_H * (probe - X_c), dt, target=probe,
+                           target_velocity=(probe - new.P[new.contact]) / dt)
+    return r_ref, r_new, probe - X_c
+
+
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_fused_displacement_control_matches_probe_step(sq, backend):
     """Kinematic contact (model.step(probe=...)): same state and the same reaction force."""
     mesh, sup, c = sq
     ref, new = _pair(mesh, sup, c, closure="A", heat="relaxation",
                      heat_options=dict(refresh_tol=0.01))
-    fs = FusedStepper(new, backend=backend)
-    dt = 1e-3
-    X_c = mesh.points[c]
-    for k in range(30):
-        probe = X_c + np.array([0.0, 0.0, -1e-5 * (k + 1)])
-        r_ref = ref.step(probe=probe, dt=dt)
-        u = probe - X_c
-        r_new = fs.advance(new.K_H * u, dt, target=probe,
-                           target_velocity=(probe - new.P[c]) / dt)
+    r_ref, r_new, _ = _probe_steps(ref, new, FusedStepper(new, backend=backend))
     assert_allclose(r_new, r_ref, rtol=RTOL, atol=RTOL * np.abs(r_ref).max())
     _assert_same_state(ref, new)
 
@@ -190,15 +195,8 @@ def test_fused_target_displacement_control(sq, backend):
     reaction is the force K_H u that places the contact (docs/MODEL.md §8.17)."""
     mesh, sup, c = sq
     ref, new = _pair(mesh, sup, c, closure="T", heat="steady")
-    fs = FusedStepper(new, backend=backend)
-    dt = 1e-3
-    X_c = mesh.points[c]
-    for k in range(30):
-        probe = X_c + np.array([0.0, 0.0, -1e-5 * (k + 1)])
-        r_ref = ref.step(probe=probe, dt=dt)
-        r_new = fs.advance(new.K_H * (probe - X_c), dt, target=probe,
-                           target_velocity=(probe - new.P[c]) / dt)
-    assert_allclose(r_new, new.K_H * (probe - X_c), rtol=0)
+    r_ref, r_new, u = _probe_steps(ref, new, FusedStepper(new, backend=backend))
+    assert_allclose(r_new, new.K_H * u, rtol=0)
     assert_allclose(r_new, r_ref, rtol=RTOL, atol=RTOL * np.abs(r_ref).max())
     _assert_same_state(ref, new)
 
